@@ -1,0 +1,142 @@
+//! Measurements of a state (SPEC §11): energies, probes, forces. Read-only on scene and state.
+
+pub mod fracture;
+
+use crate::engine::State;
+use crate::scene::{Scene, SceneKind};
+
+/// One row of series.csv.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesRow {
+    pub t: f64,
+    pub step: u64,
+    /// `sum m |v^n|^2 / 2` [J], at the state's full step: `v^n = v^{n+1/2} - dt a^n / 2` (prescribed
+    /// particles: their velocity), so that it sits at the time level of the internal energy.
+    pub kinetic: f64,
+    /// `sum m e` [J].
+    pub internal: f64,
+    /// `sum m wp` [J].
+    pub plastic_work: f64,
+    /// Work of prescribed velocities and body forces [J].
+    pub external_work: f64,
+    /// Bar: mean effective plastic strain of the mid-defect cross-section.
+    pub neck_ep: f64,
+    /// Bar: mean effective plastic strain of the cross-section at a quarter of the length.
+    pub outside_ep: f64,
+    /// Bar: tensile force transmitted to the moving grip [N].
+    pub end_force: f64,
+    pub failed_particles: usize,
+    /// Pieces holding at least 1% of the mass (SPEC §11).
+    pub fragments: usize,
+    /// Sections crossed by no active pair (SPEC §11).
+    pub cuts: usize,
+}
+
+impl SeriesRow {
+    /// Column names, in the order of [`SeriesRow::values`].
+    pub fn header(scene: &Scene) -> Vec<&'static str> {
+        let mut h = vec!["t_s", "step", "kinetic_J", "internal_J", "plastic_work_J", "external_work_J", "energy_residual", "failed_particles", "fragments"];
+        if matches!(scene.kind, SceneKind::Bar { .. }) {
+            h.extend(["neck_ep", "outside_ep", "end_force_N"]);
+        }
+        h
+    }
+
+    /// `residual` is the energy residual of this row relative to the run's start (see [`EnergyLedger`]).
+    pub fn values(&self, scene: &Scene, residual: f64) -> Vec<f64> {
+        let mut v = vec![
+            self.t,
+            self.step as f64,
+            self.kinetic,
+            self.internal,
+            self.plastic_work,
+            self.external_work,
+            residual,
+            self.failed_particles as f64,
+            self.fragments as f64,
+        ];
+        if matches!(scene.kind, SceneKind::Bar { .. }) {
+            v.extend([self.neck_ep, self.outside_ep, self.end_force]);
+        }
+        v
+    }
+}
+
+fn mean_of(idx: &[u32], f: &[f64]) -> f64 {
+    if idx.is_empty() {
+        return 0.0;
+    }
+    idx.iter().map(|&i| f[i as usize]).sum::<f64>() / idx.len() as f64
+}
+
+/// The series row of a state. Sums run in f64 on the host whatever the engine. `intact_fragments` is the
+/// fragment count of the uncut scene, used while no particle has failed (no pair can have gone).
+pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
+    let failed_particles = st.failed.iter().filter(|&&f| f).count();
+    let (fragments, cuts) = if failed_particles == 0 {
+        (intact_fragments, 0)
+    } else {
+        (fracture::fragments(scene, st, 0.01), fracture::cut_sections(scene, st))
+    };
+    let n = scene.len();
+    let kinetic = (0..n)
+        .map(|i| {
+            let half = if scene.prescribed[i].is_some() || st.step == 0 { 0.0 } else { 0.5 * st.dt };
+            0.5 * scene.mass[i] * (0..3).map(|a| (st.v[i][a] - half * st.acc[i][a]).powi(2)).sum::<f64>()
+        })
+        .sum();
+    let internal = (0..n).map(|i| scene.mass[i] * st.e[i]).sum();
+    let plastic_work = (0..n).map(|i| scene.mass[i] * st.wp[i]).sum();
+    let external_work = st.wext.iter().sum();
+    let end_force = -scene.probes.moving_end.iter().map(|&i| scene.mass[i as usize] * st.acc[i as usize][0]).sum::<f64>();
+    SeriesRow {
+        t: st.time,
+        step: st.step,
+        kinetic,
+        internal,
+        plastic_work,
+        external_work,
+        neck_ep: mean_of(&scene.probes.neck, &st.ep),
+        outside_ep: mean_of(&scene.probes.outside, &st.ep),
+        end_force,
+        failed_particles,
+        fragments,
+        cuts,
+    }
+}
+
+/// Energy balance over a run: residual `|K + U - K0 - U0 - W_ext| / scale`, with `scale` the largest of
+/// `K0 + U0`, `K`, `U` and `|W_ext|` seen so far (SPEC §11: a health figure).
+#[derive(Clone, Debug, Default)]
+pub struct EnergyLedger {
+    start: Option<f64>,
+    scale: f64,
+    pub max_residual: f64,
+}
+
+impl EnergyLedger {
+    /// Adds a row; returns its residual.
+    pub fn add(&mut self, r: &SeriesRow) -> f64 {
+        let total = r.kinetic + r.internal;
+        let e0 = *self.start.get_or_insert(total - r.external_work);
+        self.scale = self.scale.max(e0.abs()).max(r.kinetic).max(r.internal.abs()).max(r.external_work.abs());
+        let res = if self.scale > 0.0 { (total - r.external_work - e0).abs() / self.scale } else { 0.0 };
+        self.max_residual = self.max_residual.max(res);
+        res
+    }
+}
+
+/// The first non-finite quantity of a state, as `(quantity, particle)`.
+pub fn first_non_finite(st: &State) -> Option<(&'static str, usize)> {
+    let bad3 = |v: &[[f64; 3]]| v.iter().position(|x| x.iter().any(|c| !c.is_finite()));
+    let bad6 = |v: &[[f64; 6]]| v.iter().position(|x| x.iter().any(|c| !c.is_finite()));
+    let bad1 = |v: &[f64]| v.iter().position(|c| !c.is_finite());
+    if let Some(i) = bad3(&st.u) { return Some(("displacement", i)) }
+    if let Some(i) = bad3(&st.v) { return Some(("velocity", i)) }
+    if let Some(i) = bad6(&st.s) { return Some(("deviatoric stress", i)) }
+    if let Some(i) = bad1(&st.p) { return Some(("pressure", i)) }
+    if let Some(i) = bad1(&st.ep) { return Some(("plastic strain", i)) }
+    if let Some(i) = bad1(&st.temp) { return Some(("temperature", i)) }
+    if let Some(i) = bad1(&st.e) { return Some(("internal energy", i)) }
+    None
+}

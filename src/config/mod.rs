@@ -1,0 +1,437 @@
+//! Cases: TOML schema, unit parsing, `--set` overrides and validation that names the bad field.
+//! SI values come out; a resolved, SI copy goes back into every run directory.
+
+pub mod reader;
+pub mod units;
+
+use std::path::{Path, PathBuf};
+
+pub use reader::ConfigError;
+use reader::{Result, Section};
+use units::Dim;
+
+use crate::physics::damage::DamageParams;
+use crate::physics::kernel::KernelMode;
+use crate::physics::material::Material;
+use crate::physics::stress::ModelSwitches;
+use crate::scene::bar::BarSpec;
+use crate::scene::ring::RingSpec;
+use crate::scene::{Scene, Settings};
+
+/// The geometry of a case.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneSpec {
+    Bar(BarSpec),
+    Ring(RingSpec),
+}
+
+/// A validated case, SI throughout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    pub case: String,
+    pub scene: SceneSpec,
+    pub material_preset: String,
+    pub material: Material,
+    pub kernel_mode: KernelMode,
+    pub h_over_dx: f64,
+    pub end_time: f64,
+    pub cfl: f64,
+    /// Re-evaluate the CFL step every this many steps (0: never).
+    pub dt_update_every: u64,
+    pub xsph_eps: f64,
+    pub hourglass: f64,
+    pub model_preset: Option<String>,
+    pub model: ModelSwitches,
+    pub damage: DamageParams,
+    /// Simulated time between rows of series.csv.
+    pub output_interval: f64,
+}
+
+/// The directory holding the shipped cases.
+pub fn configs_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs")
+}
+
+/// Names of the shipped cases (file stems in `configs/`).
+pub fn case_names() -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(configs_dir())
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter_map(|e| e.path().file_name()?.to_str()?.strip_suffix(".toml").map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Reads a shipped case by name.
+pub fn case_path(name: &str) -> Result<PathBuf> {
+    let p = configs_dir().join(format!("{name}.toml"));
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(ConfigError(format!("--case {name}: no such case (available: {})", case_names().join(", "))))
+    }
+}
+
+/// Applies one `--set dotted.key=value`; the value is read as TOML, or as a string where it is not TOML.
+pub fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<()> {
+    let Some((key, value)) = assignment.split_once('=') else {
+        return Err(ConfigError(format!("--set {assignment}: expected key=value")));
+    };
+    let key = key.trim();
+    let value = value.trim();
+    let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(ConfigError(format!("--set {assignment}: bad key {key:?}")));
+    }
+    let mut t = root;
+    for (depth, p) in parts[..parts.len() - 1].iter().enumerate() {
+        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match entry {
+            toml::Value::Table(sub) => sub,
+            _ => return Err(ConfigError(format!("--set {assignment}: {} is not a table", parts[..=depth].join(".")))),
+        };
+    }
+    t.insert(parts[parts.len() - 1].to_string(), parsed);
+    Ok(())
+}
+
+impl Config {
+    /// Loads a case file, applies overrides, validates.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
+        let mut root: toml::Table =
+            toml::from_str(&text).map_err(|e| ConfigError(format!("{}: {}", path.display(), e.message())))?;
+        for o in overrides {
+            apply_override(&mut root, o)?;
+        }
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case").to_string();
+        Config::from_table(&root, &stem)
+    }
+
+    /// Validates a parsed table. `default_case` names the case when the table does not.
+    pub fn from_table(root: &toml::Table, default_case: &str) -> Result<Config> {
+        let empty = toml::Table::new();
+        let top = Section::new("", root);
+        let case = top.string("case")?.unwrap_or_else(|| default_case.to_string());
+        let scene_kind = top.choice("scene", &["bar", "ring"], "bar")?;
+
+        let (material_preset, material) = read_material(&top.section("material", &empty)?)?;
+
+        let kernel = top.section("kernel", &empty)?;
+        let kernel_mode = match kernel.choice("mode", &["shepard", "corrected"], "shepard")?.as_str() {
+            "corrected" => KernelMode::Corrected,
+            _ => KernelMode::Shepard,
+        };
+        let h_over_dx = kernel.checked("h_over_dx", Dim::Dimensionless, 1.3, |x| (1.0..=3.0).contains(&x), "must be in [1, 3]")?;
+        kernel.finish()?;
+
+        let time = top.section("time", &empty)?;
+        let end_time = time.positive("end", Dim::Time, 40e-6)?;
+        let cfl = time.checked("cfl", Dim::Dimensionless, 0.3, |x| x > 0.0 && x <= 1.0, "must be in (0, 1]")?;
+        let dt_update_every = time.integer("dt_update_every", 0)?;
+        time.finish()?;
+
+        let num = top.section("numerics", &empty)?;
+        let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
+        let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
+        num.finish()?;
+
+        let (model_preset, model) = read_model(&top, &empty)?;
+        let damage = read_damage(&top.section("damage", &empty)?)?;
+
+        let scene = match scene_kind.as_str() {
+            "ring" => {
+                if top.has("bar") {
+                    return Err(ConfigError("bar: a table for a bar in a ring case".into()));
+                }
+                SceneSpec::Ring(read_ring(&top.section("ring", &empty)?)?)
+            }
+            _ => {
+                if top.has("ring") {
+                    return Err(ConfigError("ring: a table for a ring in a bar case".into()));
+                }
+                SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?)
+            }
+        };
+
+        let out = top.section("output", &empty)?;
+        let output_interval = out.positive("interval", Dim::Time, end_time / 200.0)?;
+        out.finish()?;
+        top.finish()?;
+
+        Ok(Config {
+            case,
+            scene,
+            material_preset,
+            material,
+            kernel_mode,
+            h_over_dx,
+            end_time,
+            cfl,
+            dt_update_every,
+            xsph_eps,
+            hourglass,
+            model_preset,
+            model,
+            damage,
+            output_interval,
+        })
+    }
+
+    pub fn settings(&self) -> Settings {
+        Settings {
+            name: self.case.clone(),
+            material: self.material,
+            kernel_mode: self.kernel_mode,
+            h_over_dx: self.h_over_dx,
+            xsph_eps: self.xsph_eps,
+            hourglass: self.hourglass,
+            cfl: self.cfl,
+            model: self.model,
+            damage: self.damage,
+            end_time: self.end_time,
+        }
+    }
+
+    /// Builds the scene: particles, reference pairs, initial damage.
+    pub fn build_scene(&self) -> Scene {
+        match &self.scene {
+            SceneSpec::Bar(b) => crate::scene::bar::build(b, &self.settings()),
+            SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings()),
+        }
+    }
+
+    /// The fully resolved case as TOML, SI values (what `DIR/config.toml` holds).
+    pub fn to_toml(&self) -> String {
+        fn tab<T: serde::Serialize>(v: &T) -> toml::Value {
+            toml::Value::try_from(v).expect("serialisable config part")
+        }
+        let mut root = toml::Table::new();
+        root.insert("case".into(), self.case.clone().into());
+        let mut material = match tab(&self.material) {
+            toml::Value::Table(t) => t,
+            _ => unreachable!(),
+        };
+        material.insert("preset".into(), self.material_preset.clone().into());
+        let mut kernel = toml::Table::new();
+        kernel.insert("mode".into(), self.kernel_mode.as_str().into());
+        kernel.insert("h_over_dx".into(), self.h_over_dx.into());
+        let mut time = toml::Table::new();
+        time.insert("end".into(), self.end_time.into());
+        time.insert("cfl".into(), self.cfl.into());
+        time.insert("dt_update_every".into(), (self.dt_update_every as i64).into());
+        let mut num = toml::Table::new();
+        num.insert("xsph_eps".into(), self.xsph_eps.into());
+        num.insert("hourglass".into(), self.hourglass.into());
+        let mut model = match tab(&self.model) {
+            toml::Value::Table(t) => t,
+            _ => unreachable!(),
+        };
+        if let Some(p) = &self.model_preset {
+            model.insert("preset".into(), p.clone().into());
+        }
+        let mut damage = match tab(&self.damage) {
+            toml::Value::Table(t) => t,
+            _ => unreachable!(),
+        };
+        damage.insert("seed".into(), (self.damage.seed as i64).into());
+        let mut output = toml::Table::new();
+        output.insert("interval".into(), self.output_interval.into());
+        match &self.scene {
+            SceneSpec::Bar(b) => {
+                root.insert("scene".into(), "bar".into());
+                root.insert("bar".into(), tab(b));
+            }
+            SceneSpec::Ring(r) => {
+                root.insert("scene".into(), "ring".into());
+                root.insert("ring".into(), tab(r));
+            }
+        }
+        for (k, v) in [("material", material), ("kernel", kernel), ("time", time), ("numerics", num), ("model", model), ("damage", damage), ("output", output)] {
+            root.insert(k.into(), toml::Value::Table(v));
+        }
+        toml::to_string(&root).expect("serialisable config")
+    }
+}
+
+fn read_material(sec: &Section) -> Result<(String, Material)> {
+    let preset = sec.choice("preset", &["paper", "al6061-o"], "paper")?;
+    let mut m = Material::preset(&preset).expect("listed preset");
+    type Field = (&'static str, Dim, fn(&mut Material) -> &mut f64, bool);
+    // (key, unit, field, zero allowed)
+    let fields: [Field; 18] = [
+        ("density", Dim::Density, |m| &mut m.density, false),
+        ("shear_modulus", Dim::Stress, |m| &mut m.shear_modulus, false),
+        ("A", Dim::Stress, |m| &mut m.jc_a, true),
+        ("B", Dim::Stress, |m| &mut m.jc_b, true),
+        ("n", Dim::Dimensionless, |m| &mut m.n, false),
+        ("C", Dim::Dimensionless, |m| &mut m.jc_c, true),
+        ("epdot0", Dim::Rate, |m| &mut m.epdot0, false),
+        ("d_cs", Dim::Rate, |m| &mut m.d_cs, false),
+        ("E_cs", Dim::Dimensionless, |m| &mut m.e_cs, false),
+        ("m", Dim::Dimensionless, |m| &mut m.m, false),
+        ("Tm", Dim::Temperature, |m| &mut m.t_melt, false),
+        ("Tr", Dim::Temperature, |m| &mut m.t_room, false),
+        ("Gamma", Dim::Dimensionless, |m| &mut m.gamma, true),
+        ("c", Dim::Velocity, |m| &mut m.c0, false),
+        ("S1", Dim::Dimensionless, |m| &mut m.s1, true),
+        ("S2", Dim::Dimensionless, |m| &mut m.s2, true),
+        ("Cp", Dim::SpecificHeat, |m| &mut m.cp, false),
+        ("beta_TQ", Dim::Dimensionless, |m| &mut m.taylor_quinney, true),
+    ];
+    for (key, dim, field, zero_ok) in fields {
+        let default = *field(&mut m);
+        *field(&mut m) = if zero_ok { sec.non_negative(key, dim, default)? } else { sec.positive(key, dim, default)? };
+    }
+    if m.taylor_quinney > 1.0 {
+        return Err(sec.error("beta_TQ", &m.taylor_quinney.into(), "must be in [0, 1]"));
+    }
+    if m.t_melt <= m.t_room {
+        return Err(sec.error("Tm", &m.t_melt.into(), "must exceed Tr"));
+    }
+    sec.finish()?;
+    Ok((preset, m))
+}
+
+const MODELS: [&str; 6] = ["model1", "model2", "model3", "model4", "model5", "model6"];
+
+/// `model = "model3"`, or a `[model]` table with an optional `preset` and any of the four switches.
+fn read_model(top: &Section, empty: &toml::Table) -> Result<(Option<String>, ModelSwitches)> {
+    if let Some(toml::Value::String(s)) = top.raw("model") {
+        return match ModelSwitches::preset(s) {
+            Some(m) => Ok((Some(s.clone()), m)),
+            None => Err(top.error("model", &s.clone().into(), &format!("expected one of {}", MODELS.join(", ")))),
+        };
+    }
+    let sec = top.section("model", empty)?;
+    let preset = match sec.string("preset")? {
+        Some(p) if ModelSwitches::preset(&p).is_none() => {
+            return Err(sec.error("preset", &p.into(), &format!("expected one of {}", MODELS.join(", "))))
+        }
+        p => p,
+    };
+    let base = ModelSwitches::preset(preset.as_deref().unwrap_or("model1")).expect("listed");
+    let m = ModelSwitches {
+        damage: sec.boolean("damage", base.damage)?,
+        strain_rate_extra_term: sec.boolean("strain_rate_extra_term", base.strain_rate_extra_term)?,
+        plastic_work_heating: sec.boolean("plastic_work_heating", base.plastic_work_heating)?,
+        random_initial_damage: sec.boolean("random_initial_damage", base.random_initial_damage)?,
+    };
+    sec.finish()?;
+    // A preset name is only kept while the switches are still that preset's.
+    let preset = preset.filter(|p| ModelSwitches::preset(p) == Some(m));
+    Ok((preset, m))
+}
+
+fn read_damage(sec: &Section) -> Result<DamageParams> {
+    let d = DamageParams::default();
+    let p = DamageParams {
+        s: sec.positive("S", Dim::Stress, d.s)?,
+        t: sec.positive("t", Dim::Dimensionless, d.t)?,
+        d_c: sec.checked("D_c", Dim::Dimensionless, d.d_c, |x| x > 0.0 && x < 1.0, "must be in (0, 1)")?,
+        ep_threshold: sec.non_negative("ep_threshold", Dim::Dimensionless, d.ep_threshold)?,
+        alpha: sec.quantity("alpha", Dim::Dimensionless, d.alpha)?,
+        beta: sec.quantity("beta", Dim::Dimensionless, d.beta)?,
+        weibull_mean: sec.positive("weibull_mean", Dim::Dimensionless, d.weibull_mean)?,
+        weibull_sd: sec.positive("weibull_sd", Dim::Dimensionless, d.weibull_sd)?,
+        seed: sec.integer("seed", d.seed)?,
+    };
+    sec.finish()?;
+    Ok(p)
+}
+
+fn read_bar(sec: &Section) -> Result<BarSpec> {
+    let d = BarSpec::default();
+    let b = BarSpec {
+        length: sec.positive("length", Dim::Length, d.length)?,
+        thickness: sec.positive("thickness", Dim::Length, d.thickness)?,
+        height: sec.positive("height", Dim::Length, d.height)?,
+        dx: sec.positive("dx", Dim::Length, d.dx)?,
+        v_end: sec.quantity("v_end", Dim::Velocity, d.v_end)?,
+        grip: sec.non_negative("grip", Dim::Length, d.grip)?,
+        defect: sec.boolean("defect", d.defect)?,
+        defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
+        defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
+    };
+    let bad = |k: &str, x: f64, why: &str| Err(sec.error(k, &x.into(), why));
+    if b.dx > b.thickness.min(b.height) {
+        return bad("dx", b.dx, "must not exceed the bar's thickness and height");
+    }
+    if 2.0 * b.grip + 4.0 * b.dx > b.length {
+        return bad("grip", b.grip, "the two grips leave less than 4 particles of free length");
+    }
+    if b.defect_depth >= b.thickness {
+        return bad("defect_depth", b.defect_depth, "must be less than the thickness");
+    }
+    sec.finish()?;
+    Ok(b)
+}
+
+fn read_ring(sec: &Section) -> Result<RingSpec> {
+    let d = RingSpec::default();
+    let r = RingSpec {
+        radius: sec.positive("radius", Dim::Length, d.radius)?,
+        thickness: sec.positive("thickness", Dim::Length, d.thickness)?,
+        height: sec.positive("height", Dim::Length, d.height)?,
+        dx: sec.positive("dx", Dim::Length, d.dx)?,
+    };
+    if r.dx > r.thickness.min(r.height) {
+        return Err(sec.error("dx", &r.dx.into(), "must not exceed the ring's thickness and height"));
+    }
+    if r.thickness >= 2.0 * r.radius {
+        return Err(sec.error("thickness", &r.thickness.into(), "must be less than the diameter"));
+    }
+    sec.finish()?;
+    Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str, sets: &[&str]) -> Result<Config> {
+        let mut t: toml::Table = toml::from_str(text).unwrap();
+        for s in sets {
+            apply_override(&mut t, s)?;
+        }
+        Config::from_table(&t, "test")
+    }
+
+    #[test]
+    fn units_and_overrides() {
+        let c = parse("[bar]\nlength = \"11 mm\"\n", &["bar.v_end=100", "time.cfl=0.2", "kernel.mode=corrected"]).unwrap();
+        let SceneSpec::Bar(b) = &c.scene else { panic!() };
+        assert_eq!(b.length, 11e-3);
+        assert_eq!(b.v_end, 100.0);
+        assert_eq!(c.cfl, 0.2);
+        assert_eq!(c.kernel_mode, KernelMode::Corrected);
+        let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+        assert_eq!(round, c);
+    }
+
+    #[test]
+    fn errors_name_the_key_and_value() {
+        assert_eq!(parse("", &["material.density=-2700"]).unwrap_err().0, "material.density = -2700: must be positive");
+        assert_eq!(parse("", &["time.cfl=1.5"]).unwrap_err().0, "time.cfl = 1.5: must be in (0, 1]");
+        assert_eq!(parse("", &["bar.lenght=3"]).unwrap_err().0, "bar.lenght: unknown key");
+        assert!(parse("", &["bar.length=\"3 us\""]).unwrap_err().0.starts_with("bar.length = \"3 us\": unknown unit"));
+        assert_eq!(parse("", &["damage.D_c=1.2"]).unwrap_err().0, "damage.D_c = 1.2: must be in (0, 1)");
+        assert!(parse("", &["model=model9"]).unwrap_err().0.starts_with("model = \"model9\""));
+    }
+
+    #[test]
+    fn model_presets() {
+        let c = parse("", &["model=model3"]).unwrap();
+        assert!(c.model.damage && c.model.strain_rate_extra_term && !c.model.plastic_work_heating);
+        let c = parse("[model]\npreset = \"model6\"\nplastic_work_heating = false\n", &[]).unwrap();
+        assert_eq!(c.model_preset, None);
+        assert!(c.model.random_initial_damage && !c.model.plastic_work_heating);
+    }
+}

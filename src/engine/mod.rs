@@ -1,0 +1,149 @@
+//! Engines run a scene's pass list. Both hold the whole state on their side (host memory for `cpu`, storage
+//! buffers for `gpu`) and hand back a [`State`] only when asked.
+//!
+//! One step is `deformation -> stress -> force -> position` (SPEC §2-§5), with `kernel` (the per-particle
+//! normalisation, SPEC §1) run once at start and again only for particles whose pairs changed.
+//! Time levels: a step starts from `u^n`, `v^{n-1/2}`, `sigma^{n-1}`; `deformation` gives `F^n` and
+//! `Fdot^{n-1/2}`; `stress` gives `sigma^n`; `force` gives `a^n` and `v^{n+1/2}` (prescribed velocities
+//! applied after the update); `position` gives `u^{n+1} = u^n + dt v_hat^{n+1/2}` (XSPH).
+
+pub mod cpu;
+pub mod gpu;
+
+use crate::physics::kernel::KernelCorrection;
+use crate::scene::Scene;
+
+/// The passes, in step order (plus `Kernel`). Tests run them one at a time from a shared state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pass {
+    /// Per-particle kernel normalisation/correction (SPEC §1).
+    Kernel,
+    /// `F`, `Fdot` (SPEC §2).
+    Deformation,
+    /// Stress, plastic strain, damage, temperature, energy (SPEC §5, §6); also forms `Q = P L`, `q = P c`.
+    Stress,
+    /// Acceleration, velocity update, prescribed velocities, external work (SPEC §3, §4).
+    Force,
+    /// XSPH velocity and displacement update (SPEC §4).
+    Position,
+}
+
+pub const STEP_PASSES: [Pass; 4] = [Pass::Deformation, Pass::Stress, Pass::Force, Pass::Position];
+
+/// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
+/// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub step: u64,
+    pub time: f64,
+    pub dt: f64,
+    /// Displacement `u = x - X` [m].
+    pub u: Vec<[f64; 3]>,
+    /// Velocity `v^{n-1/2}` before a step, `v^{n+1/2}` after it [m/s].
+    pub v: Vec<[f64; 3]>,
+    /// Acceleration of the last force pass (internal + body force, before prescribed velocities) [m/s2].
+    pub acc: Vec<[f64; 3]>,
+    /// Deformation gradient `F`.
+    pub f: Vec<[f64; 9]>,
+    /// Its rate `Fdot` [1/s].
+    pub fdot: Vec<[f64; 9]>,
+    /// Deviatoric Cauchy stress [Pa].
+    pub s: Vec<[f64; 6]>,
+    /// Pressure [Pa], compression positive.
+    pub p: Vec<f64>,
+    /// Effective plastic strain.
+    pub ep: Vec<f64>,
+    /// Damage.
+    pub d: Vec<f64>,
+    /// Temperature [K].
+    pub temp: Vec<f64>,
+    /// Specific internal energy [J/kg].
+    pub e: Vec<f64>,
+    /// Specific plastic work [J/kg].
+    pub wp: Vec<f64>,
+    /// Effective strain rate of the last stress pass [1/s].
+    pub epdot: Vec<f64>,
+    /// Work done on the particle by prescribed velocities and body forces [J].
+    pub wext: Vec<f64>,
+    pub failed: Vec<bool>,
+    /// One bit per CSR pair (bit `k % 32` of word `k / 32`): 1 while the pair is active (SPEC §7).
+    pub active: Vec<u32>,
+    /// Per-particle kernel normalisation (SPEC §1), derived from `active`.
+    pub kernel: Vec<KernelCorrection>,
+}
+
+impl State {
+    /// The state at `t = 0` of a scene: at rest in the reference configuration, moving at `v0`, all pairs
+    /// active. `kernel` is left empty: engines fill it with their `Kernel` pass.
+    pub fn initial(scene: &Scene) -> Self {
+        let n = scene.len();
+        let eye = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let npairs = scene.pairs.len();
+        let mut active = vec![u32::MAX; npairs.div_ceil(32)];
+        if npairs % 32 != 0 {
+            *active.last_mut().unwrap() = (1u32 << (npairs % 32)) - 1;
+        }
+        State {
+            step: 0,
+            time: 0.0,
+            dt: 0.0,
+            u: vec![[0.0; 3]; n],
+            v: scene.v0.clone(),
+            acc: vec![[0.0; 3]; n],
+            f: vec![eye; n],
+            fdot: vec![[0.0; 9]; n],
+            s: vec![[0.0; 6]; n],
+            p: vec![0.0; n],
+            ep: vec![0.0; n],
+            d: scene.d0.clone(),
+            temp: (0..n).map(|i| scene.mat(i).t_room).collect(),
+            e: vec![0.0; n],
+            wp: vec![0.0; n],
+            epdot: vec![0.0; n],
+            wext: vec![0.0; n],
+            failed: vec![false; n],
+            active,
+            kernel: Vec::new(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.u.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.u.is_empty()
+    }
+
+    pub fn pair_active(&self, k: usize) -> bool {
+        self.active[k / 32] >> (k % 32) & 1 == 1
+    }
+}
+
+/// Which engine runs a scene (`--engine`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EngineKind {
+    Cpu,
+    Gpu,
+}
+
+pub trait Engine {
+    /// `cpu` or `gpu`.
+    fn name(&self) -> &'static str;
+    /// The adapter in words (for the gpu engine: name, backend, driver; for cpu: threads).
+    fn adapter(&self) -> String;
+    /// Replaces the whole evolving state (kernels included when `state.kernel` is non-empty, else the
+    /// Kernel pass runs), and forms `Q = P L`, `q = P c` from the loaded stress so that a Force pass may
+    /// follow a load directly.
+    fn load(&mut self, state: &State);
+    /// A host copy of the whole state.
+    fn snapshot(&mut self) -> State;
+    /// Sets the time step used by the following steps.
+    fn set_dt(&mut self, dt: f64);
+    /// Advances `steps` full steps.
+    fn advance(&mut self, steps: u64) -> Result<(), String>;
+    /// Runs a single pass on the current state (tests, benchmarks).
+    fn run_pass(&mut self, pass: Pass);
+    /// Blocks until all work handed to the engine has completed (for timing).
+    fn finish(&mut self) {}
+}

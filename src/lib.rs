@@ -1,0 +1,11 @@
+//! ringsph: Total Lagrangian SPH for necking and fragmentation of expanding metal rings.
+//!
+//! Data flows one way: `config` -> `scene` -> `engine` -> `State` -> `analysis` -> `output`.
+pub mod analysis;
+pub mod bench;
+pub mod config;
+pub mod engine;
+pub mod output;
+pub mod physics;
+pub mod run;
+pub mod scene;

@@ -1,0 +1,155 @@
+//! `ringsph-gpu`: run a case, or benchmark an engine on one.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use ringsph::config::{case_path, Config, ConfigError};
+use ringsph::engine::EngineKind;
+use ringsph::run::{run, RunOptions};
+
+#[derive(Parser, Debug)]
+#[command(name = "ringsph-gpu", version, about = "Total Lagrangian SPH for necking and fragmentation of expanding rings and bars")]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    case: CaseArgs,
+    /// Output directory [default: runs/<case>-<UTC time>]
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Simulated end time, overriding time.end (e.g. "30 us")
+    #[arg(long, allow_hyphen_values = true)]
+    end_time: Option<String>,
+    /// Run exactly this many steps (instead of up to the end time)
+    #[arg(long)]
+    steps: Option<u64>,
+    /// No progress output
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args, Debug, Clone)]
+struct CaseArgs {
+    /// A shipped case: a file in configs/ (e.g. bar-5k)
+    #[arg(long, conflicts_with = "config")]
+    case: Option<String>,
+    /// A case file
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override a field: dotted.key=value (repeatable), e.g. --set bar.v_end=150 --set kernel.mode=corrected
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Engine: gpu (WGSL on wgpu; falls back to cpu when no adapter) or cpu (f64 reference)
+    #[arg(long, value_enum, default_value = "gpu")]
+    engine: EngineArg,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Throughput of an engine on a case: particle-steps/s, pair-interactions/s, time per pass, peak memory
+    Bench {
+        #[command(flatten)]
+        case: CaseArgs,
+        /// Timed steps
+        #[arg(long, default_value_t = 50)]
+        steps: u64,
+    },
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum EngineArg {
+    Gpu,
+    Cpu,
+}
+
+impl From<EngineArg> for EngineKind {
+    fn from(e: EngineArg) -> Self {
+        match e {
+            EngineArg::Gpu => EngineKind::Gpu,
+            EngineArg::Cpu => EngineKind::Cpu,
+        }
+    }
+}
+
+fn load(case: &CaseArgs, extra: &[String]) -> Result<Config, ConfigError> {
+    let path = match (&case.case, &case.config) {
+        (Some(name), _) => case_path(name)?,
+        (None, Some(p)) => p.clone(),
+        (None, None) => return Err(ConfigError("give a case: --case NAME or --config FILE".into())),
+    };
+    let mut sets = case.set.clone();
+    sets.extend_from_slice(extra);
+    Config::load(&path, &sets)
+}
+
+fn utc_stamp() -> String {
+    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string().replace(['-', ':'], "")
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Bench { case, steps }) => {
+            let cfg = match load(&case, &[]) {
+                Ok(c) => c,
+                Err(e) => return config_error(e),
+            };
+            match ringsph::bench::throughput(&cfg, case.engine.into(), steps) {
+                Ok(report) => {
+                    println!("{report}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        None => {
+            let extra: Vec<String> = cli.end_time.iter().map(|t| format!("time.end={t}")).collect();
+            let cfg = match load(&cli.case, &extra) {
+                Ok(c) => c,
+                Err(e) => return config_error(e),
+            };
+            if cli.steps == Some(0) {
+                return config_error(ConfigError("--steps = 0: must be positive".into()));
+            }
+            let out = cli.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", cfg.case, utc_stamp())));
+            let opts = RunOptions { engine: cli.case.engine.into(), out: out.clone(), steps: cli.steps, quiet: cli.quiet };
+            match run(&cfg, &opts) {
+                Ok(s) => {
+                    println!(
+                        "{}: {} after {} steps ({:.3} us) on {} [{}]; {:.3e} particle-steps/s; energy residual {:.2e}; fragments {}, failed particles {}, first fracture {}",
+                        s.case,
+                        s.status,
+                        s.steps,
+                        s.end_time_s * 1e6,
+                        s.engine,
+                        s.adapter,
+                        s.particle_steps_per_s,
+                        s.energy_residual,
+                        s.fragments,
+                        s.failed_particles,
+                        s.first_fracture_time_s.map_or("none".to_string(), |t| format!("{:.3} us", t * 1e6)),
+                    );
+                    if let Some(m) = &s.message {
+                        println!("  {m}");
+                    }
+                    println!("  outputs in {}", out.display());
+                    if s.status == "diverged" { ExitCode::from(3) } else { ExitCode::SUCCESS }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+    }
+}
+
+fn config_error(e: ConfigError) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}

@@ -1,0 +1,76 @@
+//! Run outputs, never half-written: every file is written beside its final name and renamed into place.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+/// Writes `bytes` to `dir/name` atomically (temporary file + rename).
+pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = dir.join(format!(".{name}.partial"));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, dir.join(name))
+}
+
+/// summary.json (SPEC §11 measurements and run health).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub case: String,
+    pub engine: String,
+    pub adapter: String,
+    pub particles: usize,
+    pub pairs: usize,
+    pub steps: u64,
+    pub dt_s: f64,
+    pub end_time_s: f64,
+    pub wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub energy_residual: f64,
+    /// `completed`, `diverged` or `interrupted`.
+    pub status: String,
+    /// Why a run did not complete (the step and quantity where it diverged).
+    pub message: Option<String>,
+    /// Particles whose `corrected` kernel fell back to `shepard` (SPEC §7).
+    pub kernel_fallbacks: usize,
+    pub first_fracture_time_s: Option<f64>,
+    pub fragments: usize,
+    pub failed_particles: usize,
+}
+
+/// series.csv, streamed to a hidden partial file and renamed into place by [`Series::finish`].
+pub struct Series {
+    dir: PathBuf,
+    file: std::io::BufWriter<std::fs::File>,
+}
+
+impl Series {
+    pub fn create(dir: &Path, header: &[&str]) -> std::io::Result<Series> {
+        let mut file = std::io::BufWriter::new(std::fs::File::create(dir.join(".series.csv.partial"))?);
+        writeln!(file, "{}", header.join(","))?;
+        Ok(Series { dir: dir.to_path_buf(), file })
+    }
+
+    pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
+        let cells: Vec<String> = values.iter().map(|&v| cell(v)).collect();
+        writeln!(self.file, "{}", cells.join(","))
+    }
+
+    pub fn finish(mut self) -> std::io::Result<()> {
+        self.file.flush()?;
+        self.file.get_ref().sync_all()?;
+        std::fs::rename(self.dir.join(".series.csv.partial"), self.dir.join("series.csv"))
+    }
+}
+
+/// A CSV cell: integers as integers, other numbers in the shortest exponent form that reads back exactly.
+fn cell(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v:e}")
+    }
+}

@@ -1,0 +1,173 @@
+//! A scene: particles, reference pairs, material, loading and the numerics one run needs. Built once on the
+//! host from a validated config; read-only afterwards (data flows config -> scene -> engine).
+
+pub mod bar;
+pub mod neighbours;
+pub mod ring;
+
+use crate::physics::damage::DamageParams;
+use crate::physics::kernel::KernelMode;
+use crate::physics::material::Material;
+use crate::physics::stress::ModelSwitches;
+
+pub use neighbours::Pairs;
+
+/// What a scene is, and the geometry its measurements need.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneKind {
+    /// A bar along `x` from 0 to `length`.
+    Bar { length: f64 },
+    /// A ring about the `z` axis.
+    Ring { radius: f64 },
+}
+
+/// Particle sets whose histories a run reports (indices into the particle arrays).
+#[derive(Clone, Debug, Default)]
+pub struct Probes {
+    /// Bar: the cross-section at mid-defect (mid-length).
+    pub neck: Vec<u32>,
+    /// Bar: the cross-section at a quarter of the length.
+    pub outside: Vec<u32>,
+    /// Bar: the particles of the moving grip, whose internal force is the end force.
+    pub moving_end: Vec<u32>,
+}
+
+/// Numerical switches of the passes (SPEC §1, §4, §12).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Numerics {
+    pub kernel_mode: KernelMode,
+    /// Smoothing length [m].
+    pub h: f64,
+    /// Initial particle spacing [m].
+    pub dx: f64,
+    /// XSPH factor (0 disables the XSPH pass).
+    pub xsph_eps: f64,
+    /// Ganzenmuller hourglass coefficient (0 = off).
+    pub hourglass: f64,
+    /// CFL number.
+    pub cfl: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub kind: SceneKind,
+    pub numerics: Numerics,
+    /// Reference positions `X_i` [m].
+    pub x0: Vec<[f64; 3]>,
+    /// Particle masses [kg].
+    pub mass: Vec<f64>,
+    /// Reference volumes `V_i = m_i / rho0` [m3].
+    pub volume: Vec<f64>,
+    /// Body index of each particle (pairs never cross bodies; reductions are per body).
+    pub body: Vec<u32>,
+    /// Index into `materials`.
+    pub material: Vec<u32>,
+    pub materials: Vec<Material>,
+    /// Initial velocity [m/s].
+    pub v0: Vec<[f64; 3]>,
+    /// Prescribed velocity of each particle, if any (SPEC §4: applied after the update).
+    pub prescribed: Vec<Option<[f64; 3]>>,
+    /// Initial damage of each particle (SPEC §6).
+    pub d0: Vec<f64>,
+    pub model: ModelSwitches,
+    pub damage: DamageParams,
+    /// Reference neighbour lists (CSR), built once.
+    pub pairs: Pairs,
+    pub probes: Probes,
+    /// Simulated time [s].
+    pub end_time: f64,
+}
+
+impl Scene {
+    pub fn len(&self) -> usize {
+        self.x0.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x0.is_empty()
+    }
+
+    /// The material of particle `i`.
+    pub fn mat(&self, i: usize) -> &Material {
+        &self.materials[self.material[i] as usize]
+    }
+
+    /// Stable time step `C_cfl dx / (c_max + v_max)` (SPEC §4), with `c_max` the largest longitudinal wave
+    /// speed at the lowest current density `rho0 / j_max`.
+    pub fn stable_dt(&self, v_max: f64, j_max: f64) -> f64 {
+        let c_max = self
+            .materials
+            .iter()
+            .map(|m| m.longitudinal_wave_speed(m.density / j_max.max(1.0)))
+            .fold(0.0, f64::max);
+        self.numerics.cfl * self.numerics.dx / (c_max + v_max)
+    }
+}
+
+/// What every scene takes from the config besides its geometry.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    pub name: String,
+    pub material: Material,
+    pub kernel_mode: KernelMode,
+    pub h_over_dx: f64,
+    pub xsph_eps: f64,
+    pub hourglass: f64,
+    pub cfl: f64,
+    pub model: ModelSwitches,
+    pub damage: DamageParams,
+    pub end_time: f64,
+}
+
+/// Common assembly of a one-material-or-more scene: neighbour search, initial damage, numerics.
+pub(crate) struct Layout {
+    pub x0: Vec<[f64; 3]>,
+    pub mass: f64,
+    pub material: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub v0: Vec<[f64; 3]>,
+    pub prescribed: Vec<Option<[f64; 3]>>,
+    pub probes: Probes,
+}
+
+impl Scene {
+    pub(crate) fn assemble(kind: SceneKind, dx: f64, layout: Layout, set: &Settings) -> Scene {
+        let n = layout.x0.len();
+        let h = set.h_over_dx * dx;
+        let body = vec![0u32; n];
+        let pairs = neighbours::build(&layout.x0, &body, 2.0 * h);
+        let d0 = if set.model.random_initial_damage {
+            crate::physics::damage::initial_damage(&set.damage, n)
+        } else {
+            vec![0.0; n]
+        };
+        let volume = layout.material.iter().map(|&m| layout.mass / layout.materials[m as usize].density).collect();
+        Scene {
+            name: set.name.clone(),
+            kind,
+            numerics: Numerics {
+                kernel_mode: set.kernel_mode,
+                h,
+                dx,
+                xsph_eps: set.xsph_eps,
+                hourglass: set.hourglass,
+                cfl: set.cfl,
+            },
+            x0: layout.x0,
+            mass: vec![layout.mass; n],
+            volume,
+            body,
+            material: layout.material,
+            materials: layout.materials,
+            v0: layout.v0,
+            prescribed: layout.prescribed,
+            d0,
+            model: set.model,
+            damage: set.damage,
+            pairs,
+            probes: layout.probes,
+            end_time: set.end_time,
+        }
+    }
+}
