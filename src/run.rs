@@ -109,6 +109,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         let n = chunk.min(total_steps - done);
         engine.advance(n)?;
         done += n;
+        drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.snapshot();
         if let Some((what, i)) = first_non_finite(&state) {
             status = "diverged";

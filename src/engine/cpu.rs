@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::{Engine, Pass, State, STEP_PASSES};
-use crate::physics::kernel::{correction, kernel_pair, KernelCorrection, KernelSums};
+use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
 use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
 use crate::physics::stress::{update_material_point, MaterialPoint};
 use crate::scene::Scene;
@@ -17,6 +17,7 @@ pub struct CpuEngine {
     x0: Vec<Vector3<f64>>,
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
+    spline: Spline,
     step: u64,
     time: f64,
     dt: f64,
@@ -54,6 +55,30 @@ fn sym_out(m: &Matrix3<f64>) -> [f64; 6] {
     [m[(0, 0)], m[(1, 1)], m[(2, 2)], m[(0, 1)], m[(1, 2)], m[(0, 2)]]
 }
 
+/// The reference data every neighbour loop reads: positions, pairs, their activity, the spline.
+struct Topology<'a> {
+    scene: &'a Scene,
+    x0: &'a [Vector3<f64>],
+    active: &'a [u32],
+    spline: Spline,
+}
+
+impl Topology<'_> {
+    /// Active neighbours of `i` with the raw kernel pair values `(j, Wt_ij, gradWt_ij)`.
+    #[inline]
+    fn pairs_of(&self, i: usize) -> impl Iterator<Item = (usize, f64, Vector3<f64>)> + '_ {
+        let xi = self.x0[i];
+        self.scene.pairs.range(i).filter(move |&k| self.active[k >> 5] >> (k & 31) & 1 == 1).map(move |k| {
+            let j = self.scene.pairs.neighbours[k] as usize;
+            let (w, gw) = self.spline.pair(xi - self.x0[j]);
+            (j, w, gw)
+        })
+    }
+}
+
+/// Minimum particles per rayon task (keeps scheduling overhead small against ~50-80 pairs each).
+const CHUNK: usize = 256;
+
 impl CpuEngine {
     pub fn new(scene: Arc<Scene>) -> Self {
         let x0 = scene.x0.iter().map(v3).collect();
@@ -61,6 +86,7 @@ impl CpuEngine {
         let mut e = CpuEngine {
             x0,
             youngs,
+            spline: Spline::new(scene.numerics.h),
             step: 0,
             time: 0.0,
             dt: 0.0,
@@ -81,31 +107,18 @@ impl CpuEngine {
         e
     }
 
-    fn is_active(&self, k: usize) -> bool {
-        self.active[k >> 5] >> (k & 31) & 1 == 1
-    }
-
-    /// Active neighbours of `i` with the raw kernel pair values `(j, Wt_ij, gradWt_ij)`.
-    fn pairs_of(&self, i: usize) -> impl Iterator<Item = (usize, f64, Vector3<f64>)> + '_ {
-        let h = self.scene.numerics.h;
-        self.scene.pairs.range(i).filter(move |&k| self.is_active(k)).map(move |k| {
-            let j = self.scene.pairs.neighbours[k] as usize;
-            let (w, gw) = kernel_pair(self.x0[i] - self.x0[j], h);
-            (j, w, gw)
-        })
-    }
-
     /// Kernel pass (SPEC §1): per-particle normalisation from the active pairs.
     fn kernel_pass(&mut self) {
         let sc = &self.scene;
-        let h = sc.numerics.h;
+        let (h, x0, active) = (sc.numerics.h, &self.x0, &self.active);
         let kernel: Vec<KernelCorrection> = (0..sc.len())
             .into_par_iter()
+            .with_min_len(CHUNK)
             .map(|i| {
                 let mut sums = KernelSums::new(sc.volume[i], h);
-                for k in sc.pairs.range(i).filter(|&k| self.is_active(k)) {
+                for k in sc.pairs.range(i).filter(|&k| active[k >> 5] >> (k & 31) & 1 == 1) {
                     let j = sc.pairs.neighbours[k] as usize;
-                    sums.add(self.x0[i] - self.x0[j], sc.volume[j], h);
+                    sums.add(x0[i] - x0[j], sc.volume[j], h);
                 }
                 correction(&sums, sc.numerics.kernel_mode)
             })
@@ -115,122 +128,114 @@ impl CpuEngine {
 
     /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
     fn deformation_pass(&mut self) {
-        let sc = &self.scene;
-        let (f, fdot): (Vec<_>, Vec<_>) = (0..sc.len())
-            .into_par_iter()
-            .map(|i| {
-                if self.mp[i].failed {
-                    return (self.f[i], self.fdot[i]);
-                }
-                let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
-                for (j, w, gw) in self.pairs_of(i) {
-                    su.add(self.u[j] - self.u[i], sc.volume[j], w, gw);
-                    sv.add(self.v[j] - self.v[i], sc.volume[j], w, gw);
-                }
-                let k = &self.kernel[i];
-                (Matrix3::identity() + su.gradient(k), sv.gradient(k))
-            })
-            .unzip();
-        self.f = f;
-        self.fdot = fdot;
+        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline }; // split borrows
+        let (u, v, kernel, mp, vol) = (&self.u, &self.v, &self.kernel, &self.mp, &self.scene.volume);
+        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, fdot))| {
+            if mp[i].failed {
+                return;
+            }
+            let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
+            for (j, w, gw) in topo.pairs_of(i) {
+                su.add(u[j] - u[i], vol[j], w, gw);
+                sv.add(v[j] - v[i], vol[j], w, gw);
+            }
+            *f = Matrix3::identity() + su.gradient(&kernel[i]);
+            *fdot = sv.gradient(&kernel[i]);
+        });
     }
 
     /// Stress pass (SPEC §5, §6, §3): the material update, then `Q = P L`, `q = P c` for the force pass.
     fn stress_pass(&mut self) {
         let sc = &self.scene;
-        let dt = self.dt;
-        let out: Vec<(MaterialPoint, Matrix3<f64>, Vector3<f64>)> = (0..sc.len())
-            .into_par_iter()
-            .map(|i| {
-                let h = self.f[i] - Matrix3::identity();
-                let mp = update_material_point(&self.mp[i], &h, &self.fdot[i], dt, sc.mat(i), &sc.model, &sc.damage);
+        let (dt, f, fdot, kernel) = (self.dt, &self.f, &self.fdot, &self.kernel);
+        self.mp
+            .par_iter_mut()
+            .zip(self.q_mat.par_iter_mut())
+            .zip(self.q_vec.par_iter_mut())
+            .enumerate()
+            .with_min_len(CHUNK)
+            .for_each(|(i, ((mp, qm), qv))| {
+                let h = f[i] - Matrix3::identity();
+                *mp = update_material_point(mp, &h, &fdot[i], dt, sc.mat(i), &sc.model, &sc.damage);
                 if mp.failed {
-                    return (mp, Matrix3::zeros(), Vector3::zeros());
+                    *qm = Matrix3::zeros();
+                    *qv = Vector3::zeros();
+                } else {
+                    let p = pk1(&mp.cauchy(), &f[i], 1.0 + det_minus_one(&h));
+                    *qm = p * kernel[i].l;
+                    *qv = p * kernel[i].c;
                 }
-                let p = pk1(&mp.cauchy(), &self.f[i], 1.0 + det_minus_one(&h));
-                let k = &self.kernel[i];
-                (mp, p * k.l, p * k.c)
-            })
-            .collect();
-        for (i, (mp, qm, qv)) in out.into_iter().enumerate() {
-            self.mp[i] = mp;
-            self.q_mat[i] = qm;
-            self.q_vec[i] = qv;
-        }
-    }
-
-    /// Internal (and hourglass) force on particle `i` (SPEC §3, §12).
-    fn force_on(&self, i: usize) -> Vector3<f64> {
-        let sc = &self.scene;
-        let alpha = sc.numerics.hourglass;
-        let mut f = Vector3::zeros();
-        for (j, w, gw) in self.pairs_of(i) {
-            let mut fij = ((self.q_mat[i] + self.q_mat[j]) * gw + (self.q_vec[i] - self.q_vec[j]) * w) * sc.volume[j];
-            if alpha > 0.0 {
-                // Ganzenmuller (2015): penalise the pair's deviation from the linear field of F_i and F_j.
-                let xij0 = self.x0[j] - self.x0[i];
-                let du = self.u[j] - self.u[i];
-                let xij = xij0 + du;
-                let r = xij.norm();
-                let hi = self.f[i] - Matrix3::identity();
-                let hj = self.f[j] - Matrix3::identity();
-                let delta = ((hi + hj) * xij0 - du * 2.0).dot(&xij) / r;
-                let e = 0.5 * (self.youngs[sc.material[i] as usize] + self.youngs[sc.material[j] as usize]);
-                fij -= xij * (0.5 * alpha * sc.volume[j] * w * e / xij0.norm_squared() * delta / r);
-            }
-            f += fij;
-        }
-        f * sc.volume[i]
+            });
     }
 
     /// Force pass (SPEC §3, §4): `a^n`, `v^{n+1/2}`, prescribed velocities and their work.
     fn force_pass(&mut self) {
-        let sc = &self.scene;
-        let dt = self.dt;
-        let out: Vec<(Vector3<f64>, Vector3<f64>, f64)> = (0..sc.len())
-            .into_par_iter()
-            .map(|i| {
-                let acc = self.force_on(i) / sc.mass[i];
-                let v_pred = self.v[i] + acc * dt;
+        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline };
+        let sc = &*self.scene;
+        let (dt, alpha) = (self.dt, sc.numerics.hourglass);
+        let (q_mat, q_vec, u, f, youngs) = (&self.q_mat, &self.q_vec, &self.u, &self.f, &self.youngs);
+        self.acc
+            .par_iter_mut()
+            .zip(self.v.par_iter_mut())
+            .zip(self.wext.par_iter_mut())
+            .enumerate()
+            .with_min_len(CHUNK)
+            .for_each(|(i, ((acc, v), wext))| {
+                let mut force = Vector3::zeros();
+                for (j, w, gw) in topo.pairs_of(i) {
+                    let mut fij = ((q_mat[i] + q_mat[j]) * gw + (q_vec[i] - q_vec[j]) * w) * sc.volume[j];
+                    if alpha > 0.0 {
+                        // Ganzenmuller (2015): penalise the pair's deviation from the linear fields of F_i, F_j.
+                        let xij0 = topo.x0[j] - topo.x0[i];
+                        let du = u[j] - u[i];
+                        let xij = xij0 + du;
+                        let r = xij.norm();
+                        let hsum = f[i] + f[j] - Matrix3::identity() * 2.0;
+                        let delta = (hsum * xij0 - du * 2.0).dot(&xij) / r;
+                        let e = 0.5 * (youngs[sc.material[i] as usize] + youngs[sc.material[j] as usize]);
+                        fij -= xij * (0.5 * alpha * sc.volume[j] * w * e / xij0.norm_squared() * delta / r);
+                    }
+                    force += fij;
+                }
+                *acc = force * (sc.volume[i] / sc.mass[i]);
+                let v_pred = *v + *acc * dt;
                 match sc.prescribed[i] {
                     Some(vb) => {
                         let vb = v3(&vb);
-                        let work = sc.mass[i] * (vb - v_pred).dot(&((self.v[i] + vb) * 0.5));
-                        (acc, vb, self.wext[i] + work)
+                        *wext += sc.mass[i] * (vb - v_pred).dot(&((*v + vb) * 0.5));
+                        *v = vb;
                     }
-                    None => (acc, v_pred, self.wext[i]),
+                    None => *v = v_pred,
                 }
-            })
-            .collect();
-        for (i, (a, v, w)) in out.into_iter().enumerate() {
-            self.acc[i] = a;
-            self.v[i] = v;
-            self.wext[i] = w;
-        }
+            });
     }
 
     /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
     fn position_pass(&mut self) {
-        let sc = &self.scene;
-        let dt = self.dt;
-        let eps = sc.numerics.xsph_eps;
-        let rho = |i: usize| sc.mat(i).density / (1.0 + det_minus_one(&(self.f[i] - Matrix3::identity())));
-        let u: Vec<Vector3<f64>> = (0..sc.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut vhat = self.v[i];
-                if eps > 0.0 && sc.prescribed[i].is_none() && !self.mp[i].failed {
-                    let rho_i = rho(i);
-                    let mut sum = Vector3::zeros();
-                    for (j, w, _) in self.pairs_of(i) {
-                        sum += (self.v[j] - self.v[i]) * (sc.mass[j] / (0.5 * (rho_i + rho(j))) * w);
-                    }
-                    vhat += sum * (eps * self.kernel[i].inv_s);
+        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline };
+        let sc = &*self.scene;
+        let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
+        let (v, f, mp, kernel) = (&self.v, &self.f, &self.mp, &self.kernel);
+        let rho: Vec<f64> = if eps > 0.0 {
+            (0..sc.len())
+                .into_par_iter()
+                .with_min_len(CHUNK)
+                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(f[i] - Matrix3::identity()))))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.u.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, u)| {
+            let mut vhat = v[i];
+            if eps > 0.0 && sc.prescribed[i].is_none() && !mp[i].failed {
+                let mut sum = Vector3::zeros();
+                for (j, w, _) in topo.pairs_of(i) {
+                    sum += (v[j] - v[i]) * (sc.mass[j] / (0.5 * (rho[i] + rho[j])) * w);
                 }
-                self.u[i] + vhat * dt
-            })
-            .collect();
-        self.u = u;
+                vhat += sum * (eps * kernel[i].inv_s);
+            }
+            *u += vhat * dt;
+        });
     }
 }
 

@@ -32,7 +32,7 @@ pub const STEP_PASSES: [Pass; 4] = [Pass::Deformation, Pass::Stress, Pass::Force
 
 /// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
 /// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct State {
     pub step: u64,
     pub time: f64,

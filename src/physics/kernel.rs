@@ -57,15 +57,43 @@ pub fn spline_dq(q: f64) -> f64 {
 /// Raw kernel value and gradient w.r.t. `X_i` for the pair `(i, j)`: `(Wt_ij, grad Wt_ij)` (SPEC §1).
 /// `xij = X_i - X_j`.
 pub fn kernel_pair(xij: Vector3<f64>, h: f64) -> (f64, Vector3<f64>) {
-    let r = xij.norm();
-    let norm = 1.0 / (std::f64::consts::PI * h * h * h);
-    let q = r / h;
-    let w = norm * spline(q);
-    if r <= 0.0 {
-        return (w, Vector3::zeros());
+    Spline::new(h).pair(xij)
+}
+
+/// The cubic B-spline of one smoothing length with its constants folded, for the hot loops.
+#[derive(Clone, Copy, Debug)]
+pub struct Spline {
+    inv_h: f64,
+    /// `1/(pi h^3)`
+    cw: f64,
+    /// `1/(pi h^4)`
+    cg: f64,
+}
+
+impl Spline {
+    pub fn new(h: f64) -> Self {
+        let cw = 1.0 / (std::f64::consts::PI * h * h * h);
+        Spline { inv_h: 1.0 / h, cw, cg: cw / h }
     }
-    let dwdr = norm * spline_dq(q) / h;
-    (w, xij * (dwdr / r))
+
+    /// `(Wt_ij, grad Wt_ij)` for `xij = X_i - X_j` (SPEC §1).
+    #[inline]
+    pub fn pair(&self, xij: Vector3<f64>) -> (f64, Vector3<f64>) {
+        let r = xij.norm();
+        let q = r * self.inv_h;
+        let (w, dw) = if q < 1.0 {
+            (1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q)
+        } else if q < 2.0 {
+            let a = 2.0 - q;
+            (0.25 * a * a * a, -0.75 * a * a)
+        } else {
+            (0.0, 0.0)
+        };
+        if r <= 0.0 {
+            return (self.cw * w, Vector3::zeros());
+        }
+        (self.cw * w, xij * (self.cg * dw / r))
+    }
 }
 
 /// `Wt(0)`, the self term of the Shepard sum.

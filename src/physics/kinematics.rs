@@ -27,8 +27,14 @@ impl Default for GradientSums {
 }
 
 impl GradientSums {
+    #[inline]
     pub fn add(&mut self, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
-        self.a += df * gw.transpose() * vj;
+        let g = gw * vj;
+        for r in 0..3 {
+            for c in 0..3 {
+                self.a[(r, c)] += df[r] * g[c];
+            }
+        }
         self.b += df * (vj * w);
     }
 

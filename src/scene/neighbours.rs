@@ -66,9 +66,7 @@ pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
         fill[c] += 1;
     }
     let r2 = radius * radius;
-    let lists: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
+    let search = |i: usize| {
             let c = cell_of(&x[i]);
             let mut out = Vec::with_capacity(96);
             for dz in -1i64..=1 {
@@ -94,15 +92,19 @@ pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
             }
             out.sort_unstable();
             out
-        })
-        .collect();
+    };
+    // Blocks of particles searched in parallel and appended in order: the transient lists stay small
+    // (the 366k bar has ~28M pairs; one Vec per particle for all of them would double the peak memory).
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0u32);
-    let total: usize = lists.iter().map(|l| l.len()).sum();
+    let total: usize = (0..n).into_par_iter().map(|i| search(i).len()).sum();
     let mut neighbours = Vec::with_capacity(total);
-    for l in lists {
-        neighbours.extend_from_slice(&l);
-        offsets.push(neighbours.len() as u32);
+    for block in (0..n).collect::<Vec<_>>().chunks(8192) {
+        let lists: Vec<Vec<u32>> = block.par_iter().map(|&i| search(i)).collect();
+        for l in lists {
+            neighbours.extend_from_slice(&l);
+            offsets.push(neighbours.len() as u32);
+        }
     }
     Pairs { offsets, neighbours }
 }

@@ -1,0 +1,81 @@
+//! The command line as users meet it: help, named errors with exit code 2, nothing written on error.
+
+use std::process::Command;
+
+fn cli() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
+}
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ringsph-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn help_lists_the_options() {
+    let out = cli().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for flag in ["--case", "--config", "--set", "--engine", "--out", "--end-time", "--steps", "--quiet", "bench"] {
+        assert!(text.contains(flag), "--help lacks {flag}");
+    }
+}
+
+fn fails_naming(args: &[&str], named: &str) {
+    fails(args, named, true)
+}
+
+fn fails(args: &[&str], named: &str, one_line: bool) {
+    let out_dir = scratch(&named.replace(['.', ' ', '"'], "_"));
+    let out = cli().args(args).arg("--out").arg(&out_dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.contains(named), "{args:?}: error {err:?} does not name {named:?}");
+    if one_line {
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err:?}");
+    }
+    assert!(!out_dir.exists(), "nothing may be written on a config error");
+}
+
+#[test]
+fn bad_input_exits_2_naming_the_field() {
+    fails_naming(&["--case", "bar-5k", "--set", "bar.lenght=3"], "bar.lenght: unknown key");
+    fails_naming(&["--case", "bar-5k", "--set", "material.density=-2700"], "material.density = -2700");
+    fails_naming(&["--case", "bar-5k", "--set", "time.cfl=1.5"], "time.cfl = 1.5");
+    fails_naming(&["--case", "bar-5k", "--set", "kernel.mode=cubic"], "kernel.mode = \"cubic\"");
+    fails_naming(&["--case", "bar-5k", "--end-time", "3 mm"], "time.end = \"3 mm\"");
+    fails_naming(&["--case", "no-such-case"], "no-such-case");
+    // Flags clap parses itself: its own (multi-line) message, the same exit code.
+    fails(&["--case", "bar-5k", "--engine", "tpu"], "'tpu' for '--engine", false);
+}
+
+#[test]
+fn a_short_run_writes_its_outputs() {
+    let out_dir = scratch("run");
+    let out = cli()
+        .args(["--case", "bar-5k", "--engine", "cpu", "--steps", "20", "--quiet", "--set", "output.interval=\"0.02 us\"", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    for key in ["case", "engine", "adapter", "particles", "pairs", "steps", "dt_s", "end_time_s", "wall_s", "particle_steps_per_s", "energy_residual", "status"] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["steps"], 20);
+    assert_eq!(summary["engine"], "cpu");
+    let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    assert!(header.starts_with("t_s,"));
+    for col in ["kinetic_J", "internal_J", "plastic_work_J", "external_work_J", "neck_ep", "outside_ep", "end_force_N"] {
+        assert!(header.split(',').any(|c| c == col), "series.csv lacks {col}");
+    }
+    assert!(series.lines().count() >= 3);
+    // The resolved config reads back as a valid case with SI numbers.
+    let cfg = ringsph::config::Config::load(&out_dir.join("config.toml"), &[]).unwrap();
+    assert_eq!(cfg.case, "bar-5k");
+    assert!(!out_dir.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
