@@ -117,8 +117,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             break;
         }
         row = series_row(&scene, &state, intact);
-        if first_fracture.is_none() && row.cuts > 0 {
-            first_fracture = Some(state.time);
+        if first_fracture.is_none() && !row.cuts.is_empty() {
+            first_fracture = Some((state.time, row.cuts.clone()));
         }
         series.row(&row.values(&scene, ledger.add(&row))).map_err(io)?;
         if cfg.dt_update_every > 0 && done - last_dt_update >= cfg.dt_update_every {
@@ -160,7 +160,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         status: status.to_string(),
         message,
         kernel_fallbacks: state.kernel.iter().filter(|k| k.fallback).count(),
-        first_fracture_time_s: first_fracture,
+        first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
+        first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
         fragments: row.fragments,
         failed_particles: row.failed_particles,
     };

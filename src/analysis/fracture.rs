@@ -3,24 +3,30 @@
 use crate::engine::State;
 use crate::scene::{Scene, SceneKind};
 
-/// Axial (bar) or angular (ring) sections, and how many of them no active pair crosses.
+/// The sections that no active pair crosses (bar: their `x` [m]; ring: their angle [rad]).
 /// Bar: the planes `x = k dx` between particle slabs, `k = 1 .. nx-1`. Ring: `M = int(2 pi R / dx)` planes
 /// at angles `(k + 1/2) 2 pi / M`; a pair covers the planes on the shorter arc between its particles.
-pub fn cut_sections(scene: &Scene, st: &State) -> usize {
+pub fn cut_sections(scene: &Scene, st: &State) -> Vec<f64> {
     let dx = scene.numerics.dx;
-    let (m, periodic, coord): (usize, bool, Box<dyn Fn(usize) -> f64>) = match scene.kind {
+    // Plane k sits at coordinate k of `coord`, which maps it back to metres or radians by `place`.
+    let (m, periodic, coord, place): (usize, bool, Box<dyn Fn(usize) -> f64>, Box<dyn Fn(usize) -> f64>) = match scene.kind {
         SceneKind::Bar { length } => {
             let nx = (length / dx + 1e-6).floor() as usize;
-            (nx, false, Box::new(move |i| scene.x0[i][0] / dx))
+            (nx, false, Box::new(move |i| scene.x0[i][0] / dx), Box::new(move |k| k as f64 * dx))
         }
         SceneKind::Ring { radius } => {
             let m = (std::f64::consts::TAU * radius / dx) as usize;
             let per = m as f64 / std::f64::consts::TAU;
-            (m, true, Box::new(move |i| scene.x0[i][1].atan2(scene.x0[i][0]).rem_euclid(std::f64::consts::TAU) * per - 0.5))
+            (
+                m,
+                true,
+                Box::new(move |i| scene.x0[i][1].atan2(scene.x0[i][0]).rem_euclid(std::f64::consts::TAU) * per - 0.5),
+                Box::new(move |k| (k as f64 + 0.5) / per),
+            )
         }
     };
     if m < 2 {
-        return 0;
+        return Vec::new();
     }
     // Difference array over plane indices: a pair from coordinate a to b (a < b) covers planes k with a < k < b.
     let mut diff = vec![0i64; m + 1];
@@ -54,11 +60,11 @@ pub fn cut_sections(scene: &Scene, st: &State) -> usize {
     }
     let mut run = 0i64;
     let first = if periodic { 0 } else { 1 };
-    let mut cuts = 0;
+    let mut cuts = Vec::new();
     for (k, d) in diff.iter().enumerate().take(m) {
         run += d;
         if k >= first && run == 0 {
-            cuts += 1;
+            cuts.push(place(k));
         }
     }
     cuts

@@ -28,8 +28,8 @@ pub struct SeriesRow {
     pub failed_particles: usize,
     /// Pieces holding at least 1% of the mass (SPEC §11).
     pub fragments: usize,
-    /// Sections crossed by no active pair (SPEC §11).
-    pub cuts: usize,
+    /// Sections crossed by no active pair (SPEC §11): bar `x` [m], ring angle [rad].
+    pub cuts: Vec<f64>,
 }
 
 impl SeriesRow {
@@ -74,7 +74,7 @@ fn mean_of(idx: &[u32], f: &[f64]) -> f64 {
 pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
     let failed_particles = st.failed.iter().filter(|&&f| f).count();
     let (fragments, cuts) = if failed_particles == 0 {
-        (intact_fragments, 0)
+        (intact_fragments, Vec::new())
     } else {
         (fracture::fragments(scene, st, 0.01), fracture::cut_sections(scene, st))
     };

@@ -22,25 +22,25 @@ pub enum Dim {
 }
 
 impl Dim {
-    /// Accepted units and their factor to SI.
-    fn units(self) -> &'static [(&'static str, f64)] {
+    /// Accepted units and their factor to SI, as a power of ten (so that "30 us" is exactly 30e-6).
+    fn units(self) -> &'static [(&'static str, i32)] {
         match self {
-            Dim::Dimensionless => &[("", 1.0), ("%", 0.01)],
-            Dim::Length => &[("m", 1.0), ("cm", 1e-2), ("mm", 1e-3), ("um", 1e-6)],
-            Dim::Time => &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)],
-            Dim::Velocity => &[("m/s", 1.0), ("km/s", 1e3), ("mm/us", 1e3), ("cm/us", 1e4)],
-            Dim::Stress => &[("Pa", 1.0), ("kPa", 1e3), ("MPa", 1e6), ("GPa", 1e9), ("Mbar", 1e11)],
-            Dim::Density => &[("kg/m3", 1.0), ("g/cm3", 1e3)],
-            Dim::Rate => &[("1/s", 1.0), ("1/ms", 1e3), ("1/us", 1e6)],
-            Dim::Temperature => &[("K", 1.0)],
-            Dim::SpecificHeat => &[("J/(kg K)", 1.0), ("J/kg/K", 1.0)],
-            Dim::Voltage => &[("V", 1.0), ("kV", 1e3)],
-            Dim::Current => &[("A", 1.0), ("kA", 1e3)],
-            Dim::Capacitance => &[("F", 1.0), ("mF", 1e-3), ("uF", 1e-6), ("nF", 1e-9)],
-            Dim::Inductance => &[("H", 1.0), ("mH", 1e-3), ("uH", 1e-6), ("nH", 1e-9)],
-            Dim::Resistance => &[("Ohm", 1.0), ("mOhm", 1e-3)],
-            Dim::Resistivity => &[("Ohm m", 1.0)],
-            Dim::PerKelvin => &[("1/K", 1.0)],
+            Dim::Dimensionless => &[("", 0), ("%", -2)],
+            Dim::Length => &[("m", 0), ("cm", -2), ("mm", -3), ("um", -6)],
+            Dim::Time => &[("s", 0), ("ms", -3), ("us", -6), ("ns", -9)],
+            Dim::Velocity => &[("m/s", 0), ("km/s", 3), ("mm/us", 3), ("cm/us", 4)],
+            Dim::Stress => &[("Pa", 0), ("kPa", 3), ("MPa", 6), ("GPa", 9), ("Mbar", 11)],
+            Dim::Density => &[("kg/m3", 0), ("g/cm3", 3)],
+            Dim::Rate => &[("1/s", 0), ("1/ms", 3), ("1/us", 6)],
+            Dim::Temperature => &[("K", 0)],
+            Dim::SpecificHeat => &[("J/(kg K)", 0), ("J/kg/K", 0)],
+            Dim::Voltage => &[("V", 0), ("kV", 3)],
+            Dim::Current => &[("A", 0), ("kA", 3)],
+            Dim::Capacitance => &[("F", 0), ("mF", -3), ("uF", -6), ("nF", -9)],
+            Dim::Inductance => &[("H", 0), ("mH", -3), ("uH", -6), ("nH", -9)],
+            Dim::Resistance => &[("Ohm", 0), ("mOhm", -3)],
+            Dim::Resistivity => &[("Ohm m", 0)],
+            Dim::PerKelvin => &[("1/K", 0)],
         }
     }
 
@@ -53,10 +53,18 @@ impl Dim {
             .map(|(i, _)| i)
             .unwrap_or(t.len());
         let (num, unit) = (t[..split].trim(), t[split..].trim());
-        let value: f64 = num.parse().map_err(|_| format!("not a number with a unit: {text:?}"))?;
+        let bad = || format!("not a number with a unit: {text:?}");
+        num.parse::<f64>().map_err(|_| bad())?;
         let units = self.units();
         match units.iter().find(|(u, _)| *u == unit) {
-            Some((_, factor)) => Ok(value * factor),
+            Some((_, exp)) => {
+                // Shift the decimal exponent in the text, then round once.
+                let (mant, e) = match num.find(['e', 'E']) {
+                    Some(k) => (&num[..k], num[k + 1..].parse::<i32>().map_err(|_| bad())?),
+                    None => (num, 0),
+                };
+                format!("{mant}e{}", e + exp).parse::<f64>().map_err(|_| bad())
+            }
             None => {
                 let names: Vec<&str> = units.iter().map(|(u, _)| *u).filter(|u| !u.is_empty()).collect();
                 Err(format!("unknown unit {unit:?} (accepted: {})", names.join(", ")))

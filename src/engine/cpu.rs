@@ -7,6 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::{Engine, Pass, State, STEP_PASSES};
+use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
 use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
 use crate::physics::stress::{update_material_point, MaterialPoint};
@@ -33,6 +34,8 @@ pub struct CpuEngine {
     wext: Vec<f64>,
     active: Vec<u32>,
     kernel: Vec<KernelCorrection>,
+    /// Particles failed by the last stress pass, for the fracture pass.
+    newly_failed: Vec<u32>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -101,29 +104,58 @@ impl CpuEngine {
             wext: vec![],
             active: vec![],
             kernel: vec![],
+            newly_failed: vec![],
             scene: scene.clone(),
         };
         e.load(&State::initial(&scene));
         e
     }
 
-    /// Kernel pass (SPEC §1): per-particle normalisation from the active pairs.
-    fn kernel_pass(&mut self) {
+    /// The normalisation of particle `i` from its active pairs (SPEC §1).
+    fn kernel_of(&self, i: usize) -> KernelCorrection {
         let sc = &self.scene;
-        let (h, x0, active) = (sc.numerics.h, &self.x0, &self.active);
-        let kernel: Vec<KernelCorrection> = (0..sc.len())
-            .into_par_iter()
-            .with_min_len(CHUNK)
-            .map(|i| {
-                let mut sums = KernelSums::new(sc.volume[i], h);
-                for k in sc.pairs.range(i).filter(|&k| active[k >> 5] >> (k & 31) & 1 == 1) {
-                    let j = sc.pairs.neighbours[k] as usize;
-                    sums.add(x0[i] - x0[j], sc.volume[j], h);
-                }
-                correction(&sums, sc.numerics.kernel_mode)
-            })
-            .collect();
-        self.kernel = kernel;
+        let h = sc.numerics.h;
+        let mut sums = KernelSums::new(sc.volume[i], h);
+        for k in sc.pairs.range(i).filter(|&k| self.active[k >> 5] >> (k & 31) & 1 == 1) {
+            let j = sc.pairs.neighbours[k] as usize;
+            sums.add(self.x0[i] - self.x0[j], sc.volume[j], h);
+        }
+        correction(&sums, sc.numerics.kernel_mode)
+    }
+
+    /// Kernel pass (SPEC §1): every particle's normalisation.
+    fn kernel_pass(&mut self) {
+        self.kernel = (0..self.scene.len()).into_par_iter().with_min_len(CHUNK).map(|i| self.kernel_of(i)).collect();
+    }
+
+    /// `Q = P L`, `q = P c` of particle `i` from its current stress and kernel (SPEC §3).
+    fn stress_products(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>) {
+        if self.mp[i].failed {
+            return (Matrix3::zeros(), Vector3::zeros());
+        }
+        let h = self.f[i] - Matrix3::identity();
+        let p = pk1(&self.mp[i].cauchy(), &self.f[i], 1.0 + det_minus_one(&h));
+        (p * self.kernel[i].l, p * self.kernel[i].c)
+    }
+
+    /// Fracture pass (SPEC §7), only where the stress pass failed particles: remove their pairs and the
+    /// pairs hidden behind them, then renormalise the kernels (and `Q`, `q`) of the particles touched.
+    fn fracture_pass(&mut self) {
+        if self.newly_failed.is_empty() {
+            return;
+        }
+        let failed = std::mem::take(&mut self.newly_failed);
+        let sc = self.scene.clone();
+        let active = &self.active;
+        let removed = pairs_to_remove(&sc.pairs, &sc.x0, |k| active[k >> 5] >> (k & 31) & 1 == 1, &failed, sc.numerics.dx);
+        for &k in &removed {
+            self.active[k >> 5] &= !(1u32 << (k & 31));
+        }
+        for i in touched_particles(&sc.pairs, &removed) {
+            let i = i as usize;
+            self.kernel[i] = self.kernel_of(i);
+            (self.q_mat[i], self.q_vec[i]) = self.stress_products(i);
+        }
     }
 
     /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
@@ -148,6 +180,7 @@ impl CpuEngine {
     fn stress_pass(&mut self) {
         let sc = &self.scene;
         let (dt, f, fdot, kernel) = (self.dt, &self.f, &self.fdot, &self.kernel);
+        let newly = std::sync::Mutex::new(Vec::new());
         self.mp
             .par_iter_mut()
             .zip(self.q_mat.par_iter_mut())
@@ -156,7 +189,11 @@ impl CpuEngine {
             .with_min_len(CHUNK)
             .for_each(|(i, ((mp, qm), qv))| {
                 let h = f[i] - Matrix3::identity();
+                let was_failed = mp.failed;
                 *mp = update_material_point(mp, &h, &fdot[i], dt, sc.mat(i), &sc.model, &sc.damage);
+                if mp.failed && !was_failed {
+                    newly.lock().unwrap().push(i as u32);
+                }
                 if mp.failed {
                     *qm = Matrix3::zeros();
                     *qv = Vector3::zeros();
@@ -166,6 +203,9 @@ impl CpuEngine {
                     *qv = p * kernel[i].c;
                 }
             });
+        let mut newly = newly.into_inner().unwrap();
+        newly.sort_unstable();
+        self.newly_failed.extend(newly);
     }
 
     /// Force pass (SPEC §3, §4): `a^n`, `v^{n+1/2}`, prescribed velocities and their work.
@@ -279,18 +319,12 @@ impl Engine for CpuEngine {
             self.kernel = st.kernel.clone();
         }
         // Q and q of the loaded stress, so that a force pass may follow a load directly.
-        let (qm, qv): (Vec<_>, Vec<_>) = (0..sc.len())
-            .map(|i| {
-                if self.mp[i].failed {
-                    return (Matrix3::zeros(), Vector3::zeros());
-                }
-                let h = self.f[i] - Matrix3::identity();
-                let p = pk1(&self.mp[i].cauchy(), &self.f[i], 1.0 + det_minus_one(&h));
-                (p * self.kernel[i].l, p * self.kernel[i].c)
-            })
-            .unzip();
-        self.q_mat = qm;
-        self.q_vec = qv;
+        (self.q_mat, self.q_vec) = (0..sc.len()).map(|i| self.stress_products(i)).unzip();
+        // Particles loaded as failed but with pairs still active are pruned by the next fracture pass.
+        self.newly_failed = (0..sc.len())
+            .filter(|&i| st.failed[i] && sc.pairs.range(i).any(|k| st.pair_active(k)))
+            .map(|i| i as u32)
+            .collect();
     }
 
     fn snapshot(&mut self) -> State {
@@ -339,6 +373,7 @@ impl Engine for CpuEngine {
             Pass::Kernel => self.kernel_pass(),
             Pass::Deformation => self.deformation_pass(),
             Pass::Stress => self.stress_pass(),
+            Pass::Fracture => self.fracture_pass(),
             Pass::Force => self.force_pass(),
             Pass::Position => self.position_pass(),
         }

@@ -1,7 +1,7 @@
 //! Engines run a scene's pass list. Both hold the whole state on their side (host memory for `cpu`, storage
 //! buffers for `gpu`) and hand back a [`State`] only when asked.
 //!
-//! One step is `deformation -> stress -> force -> position` (SPEC §2-§5), with `kernel` (the per-particle
+//! One step is `deformation -> stress -> [fracture] -> force -> position` (SPEC §2-§7), with `kernel` (the per-particle
 //! normalisation, SPEC §1) run once at start and again only for particles whose pairs changed.
 //! Time levels: a step starts from `u^n`, `v^{n-1/2}`, `sigma^{n-1}`; `deformation` gives `F^n` and
 //! `Fdot^{n-1/2}`; `stress` gives `sigma^n`; `force` gives `a^n` and `v^{n+1/2}` (prescribed velocities
@@ -22,13 +22,16 @@ pub enum Pass {
     Deformation,
     /// Stress, plastic strain, damage, temperature, energy (SPEC §5, §6); also forms `Q = P L`, `q = P c`.
     Stress,
+    /// Pair removal behind particles the stress pass failed, and renormalisation of the kernels they
+    /// touch (SPEC §7). No work on steps where nothing failed.
+    Fracture,
     /// Acceleration, velocity update, prescribed velocities, external work (SPEC §3, §4).
     Force,
     /// XSPH velocity and displacement update (SPEC §4).
     Position,
 }
 
-pub const STEP_PASSES: [Pass; 4] = [Pass::Deformation, Pass::Stress, Pass::Force, Pass::Position];
+pub const STEP_PASSES: [Pass; 5] = [Pass::Deformation, Pass::Stress, Pass::Fracture, Pass::Force, Pass::Position];
 
 /// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
 /// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.

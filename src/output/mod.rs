@@ -36,7 +36,10 @@ pub struct Summary {
     pub message: Option<String>,
     /// Particles whose `corrected` kernel fell back to `shepard` (SPEC §7).
     pub kernel_fallbacks: usize,
+    /// First time some section is crossed by no active pair (snapshot resolution, `output.interval`).
     pub first_fracture_time_s: Option<f64>,
+    /// Where: the cut sections at that time (bar: `x` [m]; ring: angle [rad]).
+    pub first_fracture_at: Vec<f64>,
     pub fragments: usize,
     pub failed_particles: usize,
 }

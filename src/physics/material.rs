@@ -233,8 +233,10 @@ mod tests {
     #[test]
     fn eos_is_continuous_at_zero() {
         let m = Material::paper();
-        let a = mie_gruneisen_pressure(&m, 1e-9, 0.0);
-        let b = mie_gruneisen_pressure(&m, -1e-9, 0.0);
-        assert!((a - b).abs() < 1e-6 * m.bulk_modulus() * 1e-9 * 10.0 + 1.0);
+        // Both branches have slope K at mu = 0.
+        let mu = 1e-9;
+        let a = mie_gruneisen_pressure(&m, mu, 0.0);
+        let b = mie_gruneisen_pressure(&m, -mu, 0.0);
+        assert!(((a - b) / (2.0 * mu) / m.bulk_modulus() - 1.0).abs() < 1e-6);
     }
 }

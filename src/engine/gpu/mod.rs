@@ -1,23 +1,167 @@
-//! The WGSL engine: not built yet in this commit (the cpu engine runs every case).
+//! The WGSL engine: the passes of `src/engine/mod.rs` as compute shaders on wgpu, in f32, with the whole
+//! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission;
+//! nothing is read back inside `advance`.
+
+pub mod buffers;
+pub mod device;
+pub mod layout;
+pub mod passes;
+pub mod shaders;
+pub mod transfer;
+
 use std::sync::Arc;
 
 use super::{Engine, Pass, State};
 use crate::scene::Scene;
+use buffers::Buffers;
+use device::Gpu;
+use layout::Params;
+use passes::{DeformationPass, ForcePass, KernelPass, PositionPass, StressPass};
 
-pub enum GpuEngine {}
+/// Steps recorded into one command encoder and submission.
+pub const STEPS_PER_SUBMIT: u64 = 64;
+
+pub struct GpuEngine {
+    scene: Arc<Scene>,
+    gpu: Gpu,
+    buffers: Buffers,
+    params: Params,
+    kernel: KernelPass,
+    deformation: DeformationPass,
+    stress: StressPass,
+    force: ForcePass,
+    position: PositionPass,
+    step: u64,
+    time: f64,
+    dt: f64,
+}
 
 impl GpuEngine {
-    pub fn new(_scene: Arc<Scene>) -> Result<GpuEngine, String> {
-        Err("the gpu engine is not built yet".into())
+    /// Opens the adapter (`WGPU_BACKEND` etc. respected), uploads the scene and its initial state, and runs
+    /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
+    pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
+        let gpu = device::open()?;
+        let params = Params::new(&scene, 0.0);
+        let buffers = Buffers::new(&gpu, &scene, &params)?;
+        let d = &gpu.device;
+        let engine = GpuEngine {
+            kernel: KernelPass::new(d, &buffers),
+            deformation: DeformationPass::new(d, &buffers),
+            stress: StressPass::new(d, &buffers),
+            force: ForcePass::new(d, &buffers),
+            position: PositionPass::new(d, &buffers),
+            scene: scene.clone(),
+            gpu,
+            buffers,
+            params,
+            step: 0,
+            time: 0.0,
+            dt: 0.0,
+        };
+        transfer::upload_initial(&engine.gpu, &engine.buffers, &scene);
+        let mut enc = engine.encoder();
+        engine.kernel.record(&mut enc, engine.n());
+        engine.stress.record_form_q(&mut enc, engine.n());
+        engine.gpu.queue.submit([enc.finish()]);
+        engine.gpu.wait();
+        Ok(engine)
+    }
+
+    fn n(&self) -> u32 {
+        self.scene.len() as u32
+    }
+
+    fn write_params(&self) {
+        self.gpu.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
+    }
+
+    fn record(&self, enc: &mut wgpu::CommandEncoder, pass: Pass) {
+        let n = self.n();
+        match pass {
+            Pass::Kernel => self.kernel.record(enc, n),
+            Pass::Deformation => self.deformation.record(enc, n),
+            Pass::Stress => self.stress.record(enc, n),
+            // NOTE (CPU-side author): Pass::Fracture was added to the step for issue 3; the GPU pass is to come.
+            Pass::Fracture => {}
+            Pass::Force => self.force.record(enc, n),
+            Pass::Position => self.position.record(enc, n),
+        }
+    }
+
+    fn encoder(&self) -> wgpu::CommandEncoder {
+        self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ringsph") })
     }
 }
 
 impl Engine for GpuEngine {
-    fn name(&self) -> &'static str { match *self {} }
-    fn adapter(&self) -> String { match *self {} }
-    fn load(&mut self, _: &State) { match *self {} }
-    fn snapshot(&mut self) -> State { match *self {} }
-    fn set_dt(&mut self, _: f64) { match *self {} }
-    fn advance(&mut self, _: u64) -> Result<(), String> { match *self {} }
-    fn run_pass(&mut self, _: Pass) { match *self {} }
+    fn name(&self) -> &'static str {
+        "gpu"
+    }
+
+    fn adapter(&self) -> String {
+        self.gpu.describe()
+    }
+
+    fn load(&mut self, state: &State) {
+        self.step = state.step;
+        self.time = state.time;
+        self.dt = state.dt;
+        self.params.dt = state.dt as f32;
+        self.write_params();
+        let with_kernel = transfer::upload_state(&self.gpu, &self.buffers, &self.scene, state);
+        let mut enc = self.encoder();
+        if !with_kernel {
+            self.kernel.record(&mut enc, self.n());
+        }
+        // Q and q of the loaded stress, so that a force pass may follow a load directly.
+        self.stress.record_form_q(&mut enc, self.n());
+        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.wait();
+    }
+
+    fn snapshot(&mut self) -> State {
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt)
+    }
+
+    fn set_dt(&mut self, dt: f64) {
+        self.dt = dt;
+        self.params.dt = dt as f32;
+        self.write_params();
+    }
+
+    fn advance(&mut self, steps: u64) -> Result<(), String> {
+        let mut done = 0;
+        let mut previous: Option<wgpu::SubmissionIndex> = None;
+        while done < steps {
+            let batch = STEPS_PER_SUBMIT.min(steps - done);
+            let mut enc = self.encoder();
+            for _ in 0..batch {
+                for pass in super::STEP_PASSES {
+                    self.record(&mut enc, pass);
+                }
+            }
+            let index = self.gpu.queue.submit([enc.finish()]);
+            // Keep at most two submissions in flight: record the next batch while this one runs.
+            if let Some(prev) = previous.replace(index) {
+                self.gpu
+                    .device
+                    .poll(wgpu::PollType::Wait { submission_index: Some(prev), timeout: None })
+                    .map_err(|e| format!("gpu engine: {e}"))?;
+            }
+            for _ in 0..batch {
+                self.step += 1;
+                self.time += self.dt;
+            }
+            done += batch;
+        }
+        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("gpu engine: {e}"))?;
+        Ok(())
+    }
+
+    fn run_pass(&mut self, pass: Pass) {
+        let mut enc = self.encoder();
+        self.record(&mut enc, pass);
+        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.wait();
+    }
 }

@@ -1,0 +1,70 @@
+// deformation.wgsl: F = I + H and Fdot from displacements and velocities (SPEC §2).
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> pos0: array<vec4f>;
+@group(0) @binding(2) var<storage, read> disp: array<vec4f>;
+@group(0) @binding(3) var<storage, read> vel: array<vec4f>;
+@group(0) @binding(4) var<storage, read> kern: array<vec4f>;
+@group(0) @binding(5) var<storage, read> flags: array<u32>;
+@group(0) @binding(6) var<storage, read> offsets: array<u32>;
+@group(0) @binding(7) var<storage, read> nbr: array<u32>;
+@group(0) @binding(8) var<storage, read> active_bits: array<u32>;
+@group(0) @binding(9) var<storage, read> materials: array<Material>;
+@group(0) @binding(10) var<storage, read_write> hdef: array<vec4f>;
+@group(0) @binding(11) var<storage, read_write> fdot: array<vec4f>;
+
+/// `A L^T + b (x) c`, the normalised gradient of raw sums (SPEC §1, §2; mirrors
+/// physics::kinematics::GradientSums::gradient).
+fn normalised_gradient(a: mat3x3f, b: vec3f, l: mat3x3f, c: vec3f) -> mat3x3f {
+    return a * transpose(l) + outer(b, c);
+}
+
+/// Deformation pass: `H = F - I = sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`; failed
+/// particles keep theirs (SPEC §2; mirrors CpuEngine::deformation_pass). Also stores the current density
+/// `rho0 / J` in `hdef[3i].w` for the position pass (which would otherwise recompute `J_j` per pair).
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    if ((flags[i] & FLAG_FAILED) != 0u) {
+        return;
+    }
+    let xi = pos0[i].xyz;
+    let ui = disp[i].xyz;
+    let vi = vel[i].xyz;
+    var au = mat3x3f();
+    var bu = vec3f(0.0);
+    var av = mat3x3f();
+    var bv = vec3f(0.0);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        if (!bit_set(active_bits[k >> 5u], k)) {
+            continue;
+        }
+        let j = nbr[k];
+        let xj = pos0[j];
+        let kw = kernel_pair(xi - xj.xyz, params.inv_h, params.w_norm);
+        let du = (disp[j].xyz - ui) * xj.w;
+        let dv = (vel[j].xyz - vi) * xj.w;
+        au += outer(du, kw.xyz);
+        bu += du * kw.w;
+        av += outer(dv, kw.xyz);
+        bv += dv * kw.w;
+    }
+    let k0 = kern[4u * i];
+    let k1 = kern[4u * i + 1u];
+    let k2 = kern[4u * i + 2u];
+    let l = mat_rows(k0.xyz, k1.xyz, k2.xyz);
+    let c = vec3f(k0.w, k1.w, k2.w);
+    let h = normalised_gradient(au, bu, l, c);
+    let fd = normalised_gradient(av, bv, l, c);
+    let rho = materials[flags[i] & FLAG_MATERIAL].density / (1.0 + det_minus_one(h));
+    let b = 3u * i;
+    hdef[b] = vec4f(row(h, 0u), rho);
+    hdef[b + 1u] = vec4f(row(h, 1u), 0.0);
+    hdef[b + 2u] = vec4f(row(h, 2u), 0.0);
+    for (var a = 0u; a < 3u; a++) {
+        fdot[b + a] = vec4f(row(fd, a), 0.0);
+    }
+}

@@ -1,0 +1,90 @@
+// force.wgsl: internal (and hourglass) force, acceleration, velocity update and prescribed velocities
+// (SPEC §3, §4, §12).
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> materials: array<Material>;
+@group(0) @binding(2) var<storage, read> pos0: array<vec4f>;
+@group(0) @binding(3) var<storage, read> disp: array<vec4f>;
+@group(0) @binding(4) var<storage, read> hdef: array<vec4f>;
+@group(0) @binding(5) var<storage, read> qmat: array<vec4f>;
+@group(0) @binding(6) var<storage, read> flags: array<u32>;
+@group(0) @binding(7) var<storage, read> bcvel: array<vec4f>;
+@group(0) @binding(8) var<storage, read> offsets: array<u32>;
+@group(0) @binding(9) var<storage, read> nbr: array<u32>;
+@group(0) @binding(10) var<storage, read> active_bits: array<u32>;
+@group(0) @binding(11) var<storage, read_write> vel: array<vec4f>;
+@group(0) @binding(12) var<storage, read_write> acc: array<vec4f>;
+@group(0) @binding(13) var<storage, read_write> scal2: array<vec4f>;
+
+/// `H = F - I` of particle `i` from its three rows.
+fn load_h(i: u32) -> mat3x3f {
+    return mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
+}
+
+/// Ganzenmuller (2015) hourglass force on `i` from pair `(i, j)` before the `V_i` factor (SPEC §12; mirrors
+/// the `alpha > 0` branch of CpuEngine::force_on).
+fn hourglass_pair(xij0: vec3f, du: vec3f, hsum: mat3x3f, vj: f32, w: f32, e: f32, alpha: f32) -> vec3f {
+    let x = xij0 + du;
+    let r = length(x);
+    let delta = dot(hsum * xij0 - du * 2.0, x) / r;
+    return -x * (0.5 * alpha * vj * w * e / dot(xij0, xij0) * delta / r);
+}
+
+/// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]`, `a = f/m`,
+/// `v += dt a`, then prescribed velocities and their work (SPEC §3, §4; mirrors CpuEngine::force_pass).
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    let xi = pos0[i];
+    let ui = disp[i];
+    let qi0 = qmat[3u * i];
+    let qi1 = qmat[3u * i + 1u];
+    let qi2 = qmat[3u * i + 2u];
+    let alpha = params.hourglass;
+    var hi = mat3x3f();
+    var ei = 0.0;
+    if (alpha > 0.0) {
+        hi = load_h(i);
+        ei = materials[flags[i] & FLAG_MATERIAL].youngs;
+    }
+    var f = vec3f(0.0);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        if (!bit_set(active_bits[k >> 5u], k)) {
+            continue;
+        }
+        let j = nbr[k];
+        let xj = pos0[j];
+        let kw = kernel_pair(xi.xyz - xj.xyz, params.inv_h, params.w_norm);
+        let g = kw.xyz;
+        let qj0 = qmat[3u * j];
+        let qj1 = qmat[3u * j + 1u];
+        let qj2 = qmat[3u * j + 2u];
+        var fij = vec3f(
+            dot(qi0.xyz + qj0.xyz, g) + (qi0.w - qj0.w) * kw.w,
+            dot(qi1.xyz + qj1.xyz, g) + (qi1.w - qj1.w) * kw.w,
+            dot(qi2.xyz + qj2.xyz, g) + (qi2.w - qj2.w) * kw.w,
+        ) * xj.w;
+        if (alpha > 0.0) {
+            let e = 0.5 * (ei + materials[flags[j] & FLAG_MATERIAL].youngs);
+            fij += hourglass_pair(xj.xyz - xi.xyz, disp[j].xyz - ui.xyz, hi + load_h(j), xj.w, kw.w, e, alpha);
+        }
+        f += fij;
+    }
+    f *= xi.w;
+    let m = ui.w;
+    let a = f / m;
+    let v_old = vel[i].xyz;
+    let v_pred = v_old + a * params.dt;
+    acc[i] = vec4f(a, 0.0);
+    if ((flags[i] & FLAG_PRESCRIBED) != 0u) {
+        let vb = bcvel[i].xyz;
+        let s2 = scal2[i];
+        scal2[i] = vec4f(s2.x, s2.y, s2.z + m * dot(vb - v_pred, (v_old + vb) * 0.5), s2.w);
+        vel[i] = vec4f(vb, 0.0);
+    } else {
+        vel[i] = vec4f(v_pred, 0.0);
+    }
+}

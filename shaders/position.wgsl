@@ -1,0 +1,50 @@
+// position.wgsl: XSPH velocity and the displacement update (SPEC §4).
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> pos0: array<vec4f>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4f>;
+@group(0) @binding(3) var<storage, read> hdef: array<vec4f>;
+@group(0) @binding(4) var<storage, read> kern: array<vec4f>;
+@group(0) @binding(5) var<storage, read> flags: array<u32>;
+@group(0) @binding(6) var<storage, read> offsets: array<u32>;
+@group(0) @binding(7) var<storage, read> nbr: array<u32>;
+@group(0) @binding(8) var<storage, read> active_bits: array<u32>;
+@group(0) @binding(9) var<storage, read_write> disp: array<vec4f>;
+
+/// Current density `rho0 / J` of particle `i`, stored by the deformation pass in `hdef[3i].w` (SPEC §2;
+/// mirrors the `rho` closure of CpuEngine::position_pass).
+fn density(i: u32) -> f32 {
+    return hdef[3u * i].w;
+}
+
+/// Position pass: `u += dt v_hat`, `v_hat = v + eps sum_j (m_j/rho_ij)(v_j - v_i) Wt_ij / S_i`; prescribed and
+/// failed particles move with `v` (SPEC §4; mirrors CpuEngine::position_pass).
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    let vi = vel[i].xyz;
+    var vhat = vi;
+    let eps = params.xsph_eps;
+    if (eps > 0.0 && (flags[i] & (FLAG_PRESCRIBED | FLAG_FAILED)) == 0u) {
+        let xi = pos0[i].xyz;
+        let rho_i = density(i);
+        var sum = vec3f(0.0);
+        for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+            if (!bit_set(active_bits[k >> 5u], k)) {
+                continue;
+            }
+            let j = nbr[k];
+            let w = kernel_value(xi - pos0[j].xyz, params.inv_h, params.w_norm);
+            // m_j = disp[j].w: only the xyz components of disp are written below, so this read is race free.
+            sum += (vel[j].xyz - vi) * (disp[j].w / (0.5 * (rho_i + density(j))) * w);
+        }
+        vhat += sum * (eps * kern[4u * i + 3u].x);
+    }
+    let u = disp[i].xyz + vhat * params.dt;
+    disp[i].x = u.x;
+    disp[i].y = u.y;
+    disp[i].z = u.z;
+}

@@ -1,0 +1,235 @@
+//! The storage buffers of the gpu engine (structure of arrays, f32, see ARCHITECTURE.md "GPU notes") and the
+//! chunked host transfers that fill and read them without host copies of whole arrays.
+
+use bytemuck::Pod;
+
+use super::device::Gpu;
+use super::layout::{GpuMaterial, Params, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
+use crate::scene::Scene;
+
+const VEC4: u64 = 16;
+/// Bytes per host chunk of uploads and read-backs.
+const CHUNK: u64 = 16 << 20;
+/// Uploads queued before the queue is flushed (bounds the driver's staging memory).
+const FLUSH: u64 = 32 << 20;
+
+/// Every buffer, named after what it holds. Per particle unless noted:
+/// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, 0) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
+/// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
+/// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, 0) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
+/// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*). Pairs: `offsets` (N+1), `nbr`, `active` (one bit
+/// per pair, exactly `State::active`; a plain u32 storage buffer that the fracture pass may bind as atomics).
+pub struct Buffers {
+    pub params: wgpu::Buffer,
+    pub materials: wgpu::Buffer,
+    pub pos0: wgpu::Buffer,
+    pub disp: wgpu::Buffer,
+    pub vel: wgpu::Buffer,
+    pub acc: wgpu::Buffer,
+    pub bcvel: wgpu::Buffer,
+    pub hdef: wgpu::Buffer,
+    pub fdot: wgpu::Buffer,
+    pub stress: wgpu::Buffer,
+    pub scal: wgpu::Buffer,
+    pub scal2: wgpu::Buffer,
+    pub kern: wgpu::Buffer,
+    pub qmat: wgpu::Buffer,
+    pub flags: wgpu::Buffer,
+    pub offsets: wgpu::Buffer,
+    pub nbr: wgpu::Buffer,
+    pub active: wgpu::Buffer,
+    /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
+    pub origin: [f64; 3],
+}
+
+fn storage(device: &wgpu::Device, label: &str, bytes: u64) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(VEC4).next_multiple_of(4),
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
+impl Buffers {
+    /// Creates all buffers and uploads what never changes (reference positions, pairs, materials,
+    /// prescribed velocities). The evolving state is uploaded by `transfer::upload_state`.
+    pub fn new(gpu: &Gpu, scene: &Scene, params: &Params) -> Result<Buffers, String> {
+        let n = scene.len() as u64;
+        let npairs = scene.pairs.len() as u64;
+        let max_binding = gpu.limits.max_storage_buffer_binding_size;
+        let largest = [("nbr", npairs * 4), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
+        for (name, bytes) in largest {
+            if bytes > max_binding {
+                return Err(format!(
+                    "scene {}: buffer {name} needs {bytes} bytes, above the adapter's storage binding limit of {max_binding}",
+                    scene.name
+                ));
+            }
+        }
+        let needed = super::passes::MAX_STORAGE_BUFFERS;
+        if gpu.limits.max_storage_buffers_per_shader_stage < needed {
+            return Err(format!(
+                "the adapter offers {} storage buffers per shader stage; the gpu engine needs {needed}",
+                gpu.limits.max_storage_buffers_per_shader_stage
+            ));
+        }
+        let groups = (n as u32).div_ceil(super::passes::WORKGROUP);
+        if groups > gpu.limits.max_compute_workgroups_per_dimension {
+            return Err(format!("scene {}: {n} particles need {groups} workgroups, above the adapter's limit", scene.name));
+        }
+        let d = &gpu.device;
+        let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
+        let b = Buffers {
+            params: d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("params"),
+                size: std::mem::size_of::<Params>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            materials: storage(d, "materials", (scene.materials.len() * std::mem::size_of::<GpuMaterial>()) as u64),
+            pos0: vec4s("pos0", 1),
+            disp: vec4s("disp", 1),
+            vel: vec4s("vel", 1),
+            acc: vec4s("acc", 1),
+            bcvel: vec4s("bcvel", 1),
+            hdef: vec4s("hdef", MAT_ROWS as u64),
+            fdot: vec4s("fdot", MAT_ROWS as u64),
+            stress: vec4s("stress", STRESS_ROWS as u64),
+            scal: vec4s("scal", 1),
+            scal2: vec4s("scal2", 1),
+            kern: vec4s("kern", KERN_ROWS as u64),
+            qmat: vec4s("qmat", MAT_ROWS as u64),
+            flags: storage(d, "flags", n * 4),
+            offsets: storage(d, "offsets", (n + 1) * 4),
+            nbr: storage(d, "nbr", npairs * 4),
+            active: storage(d, "active", npairs.div_ceil(32) * 4),
+            origin: bbox_centre(&scene.x0),
+        };
+        let mut up = Uploader::new(gpu);
+        up.bytes(&b.params, 0, bytemuck::bytes_of(params));
+        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
+        up.bytes(&b.materials, 0, bytemuck::cast_slice(&mats));
+        let o = b.origin;
+        up.items(&b.pos0, scene.len(), |i| {
+            let x = scene.x0[i];
+            [(x[0] - o[0]) as f32, (x[1] - o[1]) as f32, (x[2] - o[2]) as f32, scene.volume[i] as f32]
+        });
+        up.items(&b.bcvel, scene.len(), |i| {
+            let v = scene.prescribed[i].unwrap_or([0.0; 3]);
+            [v[0] as f32, v[1] as f32, v[2] as f32, 0.0]
+        });
+        up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));
+        up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours));
+        up.flush();
+        Ok(b)
+    }
+}
+
+fn bbox_centre(x: &[[f64; 3]]) -> [f64; 3] {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in x {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    if x.is_empty() {
+        return [0.0; 3];
+    }
+    std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]))
+}
+
+/// Chunked uploads through `Queue::write_buffer`, flushing the queue every `FLUSH` bytes.
+pub struct Uploader<'a> {
+    gpu: &'a Gpu,
+    pending: u64,
+}
+
+impl<'a> Uploader<'a> {
+    pub fn new(gpu: &'a Gpu) -> Self {
+        Uploader { gpu, pending: 0 }
+    }
+
+    /// Writes raw bytes in chunks at byte `offset`.
+    pub fn bytes(&mut self, buf: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        for (k, chunk) in data.chunks(CHUNK as usize).enumerate() {
+            self.gpu.queue.write_buffer(buf, offset + k as u64 * CHUNK, chunk);
+            self.pending += chunk.len() as u64;
+            if self.pending >= FLUSH {
+                self.flush();
+            }
+        }
+    }
+
+    /// Writes `count` items produced by `f(index)` from the start of `buf`.
+    pub fn items<T: Pod>(&mut self, buf: &wgpu::Buffer, count: usize, mut f: impl FnMut(usize) -> T) {
+        let per = (CHUNK as usize / std::mem::size_of::<T>()).max(1);
+        let mut tmp: Vec<T> = Vec::with_capacity(per.min(count));
+        let mut start = 0;
+        while start < count {
+            let end = (start + per).min(count);
+            tmp.clear();
+            tmp.extend((start..end).map(&mut f));
+            self.bytes(buf, (start * std::mem::size_of::<T>()) as u64, bytemuck::cast_slice(&tmp));
+            start = end;
+        }
+    }
+
+    /// Submits the queued writes and waits for them.
+    pub fn flush(&mut self) {
+        self.gpu.queue.submit([]);
+        self.gpu.wait();
+        self.pending = 0;
+    }
+}
+
+/// A mappable buffer for read-backs in chunks of at most `CHUNK` bytes.
+pub struct Readback {
+    staging: wgpu::Buffer,
+}
+
+impl Readback {
+    /// A staging buffer for read-backs of buffers up to `largest` bytes (at most `CHUNK` at a time).
+    pub fn new(gpu: &Gpu, largest: u64) -> Self {
+        Readback {
+            staging: gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("staging"),
+                size: largest.clamp(VEC4, CHUNK).next_multiple_of(VEC4),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+        }
+    }
+
+    /// Reads the first `count` items of `src`, handing each to `sink(index, item)`.
+    pub fn items<T: Pod>(&self, gpu: &Gpu, src: &wgpu::Buffer, count: usize, mut sink: impl FnMut(usize, T)) {
+        let size = std::mem::size_of::<T>();
+        let per = self.staging.size() as usize / size;
+        let mut start = 0;
+        while start < count {
+            let end = (start + per).min(count);
+            let bytes = ((end - start) * size) as u64;
+            let copy = bytes.next_multiple_of(4);
+            let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+            enc.copy_buffer_to_buffer(src, (start * size) as u64, &self.staging, 0, copy);
+            gpu.queue.submit([enc.finish()]);
+            let slice = self.staging.slice(..copy);
+            let (tx, rx) = std::sync::mpsc::channel();
+            slice.map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            gpu.wait();
+            rx.recv().expect("map callback ran").expect("staging buffer maps");
+            {
+                let view = slice.get_mapped_range().expect("mapped range");
+                for (k, item) in view[..bytes as usize].chunks_exact(size).enumerate() {
+                    sink(start + k, bytemuck::pod_read_unaligned(item));
+                }
+            }
+            self.staging.unmap();
+            start = end;
+        }
+    }
+}

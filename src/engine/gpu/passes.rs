@@ -1,0 +1,236 @@
+//! One small struct per pass: its pipeline(s) and bind group, built once, and a `record` that dispatches it
+//! in its own compute pass (which is the barrier between passes). Bindings are listed here in the order of
+//! the `@binding` numbers of the pass's shader.
+
+use super::buffers::Buffers;
+use super::shaders;
+
+/// Threads per workgroup of every pass (`@workgroup_size(64)` in the shaders).
+pub const WORKGROUP: u32 = 64;
+/// Storage buffers of the widest pass (force); checked against the adapter's limit before any pipeline.
+pub const MAX_STORAGE_BUFFERS: u32 = 13;
+
+#[derive(Clone, Copy)]
+enum Access {
+    Uniform,
+    Read,
+    ReadWrite,
+}
+
+use Access::*;
+
+/// Compiled pipelines of one shader (one per entry point) with their bind group.
+struct Program {
+    pipelines: Vec<wgpu::ComputePipeline>,
+    bind_group: wgpu::BindGroup,
+    label: &'static str,
+}
+
+impl Program {
+    fn new(device: &wgpu::Device, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
+        let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
+        let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
+        assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
+        let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(b, (access, _))| wgpu::BindGroupLayoutEntry {
+                binding: b as u32,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer {
+                    ty: match access {
+                        Uniform => wgpu::BufferBindingType::Uniform,
+                        Read => wgpu::BufferBindingType::Storage { read_only: true },
+                        ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                    },
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            })
+            .collect();
+        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(file), entries: &layout_entries });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(file),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(file),
+            source: wgpu::ShaderSource::Wgsl(shaders::source(file).into()),
+        });
+        let pipelines = entries
+            .iter()
+            .map(|entry| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(file),
+                    layout: Some(&layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            })
+            .collect();
+        let bg_entries: Vec<wgpu::BindGroupEntry> = bindings
+            .iter()
+            .enumerate()
+            .map(|(b, (_, buf))| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
+            .collect();
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(file), layout: &bgl, entries: &bg_entries });
+        Program { pipelines, bind_group, label: file }
+    }
+
+    /// Dispatches entry point `entry` over `n` particles in its own compute pass.
+    fn record(&self, enc: &mut wgpu::CommandEncoder, entry: usize, n: u32) {
+        let groups = n.div_ceil(WORKGROUP);
+        if groups == 0 {
+            return;
+        }
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.label), timestamp_writes: None });
+        pass.set_pipeline(&self.pipelines[entry]);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.dispatch_workgroups(groups, 1, 1);
+    }
+}
+
+/// Kernel normalisation/correction (SPEC §1): `kernel.wgsl`.
+pub struct KernelPass(Program);
+
+impl KernelPass {
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        KernelPass(Program::new(
+            device,
+            "kernel.wgsl",
+            &[(Uniform, &b.params), (Read, &b.pos0), (Read, &b.offsets), (Read, &b.nbr), (Read, &b.active), (ReadWrite, &b.kern)],
+        ))
+    }
+
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 0, n);
+    }
+}
+
+/// `H = F - I` and `Fdot` (SPEC §2): `deformation.wgsl`.
+pub struct DeformationPass(Program);
+
+impl DeformationPass {
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        DeformationPass(Program::new(
+            device,
+            "deformation.wgsl",
+            &[
+                (Uniform, &b.params),
+                (Read, &b.pos0),
+                (Read, &b.disp),
+                (Read, &b.vel),
+                (Read, &b.kern),
+                (Read, &b.flags),
+                (Read, &b.offsets),
+                (Read, &b.nbr),
+                (Read, &b.active),
+                (Read, &b.materials),
+                (ReadWrite, &b.hdef),
+                (ReadWrite, &b.fdot),
+            ],
+        ))
+    }
+
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 0, n);
+    }
+}
+
+/// Material update and `Q = P L`, `q = P c` (SPEC §3, §5, §6): `stress.wgsl`.
+pub struct StressPass(Program);
+
+impl StressPass {
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        StressPass(Program::new(
+            device,
+            "stress.wgsl",
+            &[
+                (Uniform, &b.params),
+                (Read, &b.materials),
+                (Read, &b.kern),
+                (Read, &b.hdef),
+                (Read, &b.fdot),
+                (ReadWrite, &b.flags),
+                (ReadWrite, &b.stress),
+                (ReadWrite, &b.scal),
+                (ReadWrite, &b.scal2),
+                (ReadWrite, &b.qmat),
+            ],
+        ))
+    }
+
+    /// The stress update (entry `main`).
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 0, n);
+    }
+
+    /// Only `Q`, `q` of the current stress (entry `form_q`), after a load.
+    pub fn record_form_q(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 1, n);
+    }
+}
+
+/// Forces, acceleration, velocity and prescribed velocities (SPEC §3, §4, §12): `force.wgsl`.
+pub struct ForcePass(Program);
+
+impl ForcePass {
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        ForcePass(Program::new(
+            device,
+            "force.wgsl",
+            &[
+                (Uniform, &b.params),
+                (Read, &b.materials),
+                (Read, &b.pos0),
+                (Read, &b.disp),
+                (Read, &b.hdef),
+                (Read, &b.qmat),
+                (Read, &b.flags),
+                (Read, &b.bcvel),
+                (Read, &b.offsets),
+                (Read, &b.nbr),
+                (Read, &b.active),
+                (ReadWrite, &b.vel),
+                (ReadWrite, &b.acc),
+                (ReadWrite, &b.scal2),
+            ],
+        ))
+    }
+
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 0, n);
+    }
+}
+
+/// XSPH and the displacement update (SPEC §4): `position.wgsl`.
+pub struct PositionPass(Program);
+
+impl PositionPass {
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        PositionPass(Program::new(
+            device,
+            "position.wgsl",
+            &[
+                (Uniform, &b.params),
+                (Read, &b.pos0),
+                (Read, &b.vel),
+                (Read, &b.hdef),
+                (Read, &b.kern),
+                (Read, &b.flags),
+                (Read, &b.offsets),
+                (Read, &b.nbr),
+                (Read, &b.active),
+                (ReadWrite, &b.disp),
+            ],
+        ))
+    }
+
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
+        self.0.record(enc, 0, n);
+    }
+}

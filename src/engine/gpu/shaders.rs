@@ -1,0 +1,50 @@
+//! The WGSL sources: `shaders/common.wgsl` prepended to each pass file.
+
+/// Layouts and pure functions shared by every pass.
+pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
+
+/// Each pass shader: file name, body, entry points.
+pub const PASSES: [(&str, &str, &[&str]); 5] = [
+    ("kernel.wgsl", include_str!("../../../shaders/kernel.wgsl"), &["main"]),
+    ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
+    ("stress.wgsl", include_str!("../../../shaders/stress.wgsl"), &["main", "form_q"]),
+    ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main"]),
+    ("position.wgsl", include_str!("../../../shaders/position.wgsl"), &["main"]),
+];
+
+/// The full source of a pass shader (`common.wgsl` first).
+pub fn source(file: &str) -> String {
+    let body = PASSES.iter().find(|p| p.0 == file).map(|p| p.1).unwrap_or_else(|| panic!("no shader {file}"));
+    format!("{COMMON}\n{body}")
+}
+
+/// Compiles every shader and builds a pipeline for each entry point (layouts derived from the shader),
+/// collecting validation errors instead of panicking. Used by the shader compile test.
+pub fn validate_all(device: &wgpu::Device) -> Result<(), String> {
+    let mut errors = Vec::new();
+    for (file, _, entries) in PASSES {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(file),
+            source: wgpu::ShaderSource::Wgsl(source(file).into()),
+        });
+        for entry in entries {
+            let _pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(file),
+                layout: None,
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        }
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            errors.push(format!("{file}: {e}"));
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(errors.join("\n"))
+    }
+}

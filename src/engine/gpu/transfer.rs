@@ -1,0 +1,180 @@
+//! Conversion between the host `State` (f64) and the GPU buffers (f32): `F` travels as `H = F - I` and
+//! `T` as `T - Tr`, both for f32 accuracy near the reference state.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::buffers::{Buffers, Readback, Uploader};
+use super::device::Gpu;
+use super::layout::{particle_flags, FLAG_FAILED, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
+use crate::engine::State;
+use crate::physics::kernel::KernelCorrection;
+use crate::physics::kinematics::det_minus_one;
+use crate::scene::Scene;
+
+type V4 = [f32; 4];
+
+fn v4(a: &[f64; 3], w: f64) -> V4 {
+    [a[0] as f32, a[1] as f32, a[2] as f32, w as f32]
+}
+
+/// Row `r` of `F - I` (`identity = 1`) or of `Fdot` (`identity = 0`) from a row-major tensor.
+fn row_minus(t: &[f64; 9], r: usize, identity: f64) -> V4 {
+    let d = |c: usize| t[3 * r + c] - if r == c { identity } else { 0.0 };
+    [d(0) as f32, d(1) as f32, d(2) as f32, 0.0]
+}
+
+/// Uploads the evolving state (all of it but `kernel` when `st.kernel` is empty). Returns whether the
+/// kernel was uploaded.
+pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
+    let n = scene.len();
+    assert_eq!(st.len(), n, "state of {} particles loaded into a scene of {n}", st.len());
+    let mut up = Uploader::new(gpu);
+    up.items(&b.disp, n, |i| v4(&st.u[i], scene.mass[i]));
+    up.items(&b.vel, n, |i| v4(&st.v[i], 0.0));
+    up.items(&b.acc, n, |i| v4(&st.acc[i], 0.0));
+    up.items(&b.hdef, MAT_ROWS * n, |e| {
+        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+        let mut row = row_minus(&st.f[i], r, 1.0);
+        if r == 0 {
+            // The current density rides in the first row's spare slot (see buffers.rs).
+            let h = Matrix3::from_row_slice(&st.f[i]) - Matrix3::identity();
+            row[3] = (scene.mat(i).density / (1.0 + det_minus_one(&h))) as f32;
+        }
+        row
+    });
+    up.items(&b.fdot, MAT_ROWS * n, |e| row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0));
+    up.items(&b.stress, STRESS_ROWS * n, |e| {
+        let (i, s) = (e / STRESS_ROWS, &st.s[e / STRESS_ROWS]);
+        if e % STRESS_ROWS == 0 {
+            [s[0] as f32, s[1] as f32, s[2] as f32, s[3] as f32]
+        } else {
+            [s[4] as f32, s[5] as f32, st.p[i] as f32, 0.0]
+        }
+    });
+    up.items(&b.scal, n, |i| {
+        [st.ep[i] as f32, st.d[i] as f32, (st.temp[i] - scene.mat(i).t_room) as f32, st.e[i] as f32]
+    });
+    up.items(&b.scal2, n, |i| [st.wp[i] as f32, st.epdot[i] as f32, st.wext[i] as f32, 0.0]);
+    up.items(&b.flags, n, |i| particle_flags(scene, i, st.failed[i]));
+    up.bytes(&b.active, 0, bytemuck::cast_slice(&st.active));
+    let with_kernel = !st.kernel.is_empty();
+    if with_kernel {
+        up.items(&b.kern, KERN_ROWS * n, |e| {
+            let (i, r) = (e / KERN_ROWS, e % KERN_ROWS);
+            let k = &st.kernel[i];
+            if r < 3 {
+                [k.l[(r, 0)] as f32, k.l[(r, 1)] as f32, k.l[(r, 2)] as f32, k.c[r] as f32]
+            } else {
+                let count = scene.pairs.range(i).filter(|&p| st.pair_active(p)).count();
+                [k.inv_s as f32, k.fallback as u32 as f32, count as f32, 0.0]
+            }
+        });
+    }
+    up.flush();
+    with_kernel
+}
+
+/// Uploads `State::initial(scene)` without building it on the host (it would be a transient copy of every
+/// array): at rest in the reference configuration, moving at `v0`, damage `d0`, all pairs active. Buffers
+/// start zeroed, so only the non-zero fields are written. The kernel is left to the kernel pass.
+pub fn upload_initial(gpu: &Gpu, b: &Buffers, scene: &Scene) {
+    let n = scene.len();
+    let mut up = Uploader::new(gpu);
+    up.items(&b.disp, n, |i| [0.0, 0.0, 0.0, scene.mass[i] as f32]);
+    up.items(&b.vel, n, |i| v4(&scene.v0[i], 0.0));
+    up.items(&b.hdef, MAT_ROWS * n, |e| {
+        let rho = if e % MAT_ROWS == 0 { scene.mat(e / MAT_ROWS).density } else { 0.0 };
+        [0.0, 0.0, 0.0, rho as f32]
+    });
+    up.items(&b.scal, n, |i| [0.0, scene.d0[i] as f32, 0.0, 0.0]);
+    up.items(&b.flags, n, |i| particle_flags(scene, i, false));
+    let npairs = scene.pairs.len();
+    let words = npairs.div_ceil(32);
+    up.items(&b.active, words, |k| if k + 1 == words && !npairs.is_multiple_of(32) { (1u32 << (npairs % 32)) - 1 } else { u32::MAX });
+    up.flush();
+}
+
+/// Reads the whole state back (`step`, `time`, `dt` are the engine's).
+pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64) -> State {
+    let n = scene.len();
+    let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
+    let mut st = State {
+        step,
+        time,
+        dt,
+        u: vec![[0.0; 3]; n],
+        v: vec![[0.0; 3]; n],
+        acc: vec![[0.0; 3]; n],
+        f: vec![[0.0; 9]; n],
+        fdot: vec![[0.0; 9]; n],
+        s: vec![[0.0; 6]; n],
+        p: vec![0.0; n],
+        ep: vec![0.0; n],
+        d: vec![0.0; n],
+        temp: vec![0.0; n],
+        e: vec![0.0; n],
+        wp: vec![0.0; n],
+        epdot: vec![0.0; n],
+        wext: vec![0.0; n],
+        failed: vec![false; n],
+        active: vec![0; scene.pairs.len().div_ceil(32)],
+        kernel: vec![
+            KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false };
+            n
+        ],
+    };
+    let xyz = |x: V4| [x[0] as f64, x[1] as f64, x[2] as f64];
+    rb.items(gpu, &b.disp, n, |i, x: V4| st.u[i] = xyz(x));
+    rb.items(gpu, &b.vel, n, |i, x: V4| st.v[i] = xyz(x));
+    rb.items(gpu, &b.acc, n, |i, x: V4| st.acc[i] = xyz(x));
+    rb.items(gpu, &b.hdef, MAT_ROWS * n, |e, x: V4| {
+        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+        for (c, &h) in x[..3].iter().enumerate() {
+            st.f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
+        }
+    });
+    rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
+        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+        for (c, &fd) in x[..3].iter().enumerate() {
+            st.fdot[i][3 * r + c] = fd as f64;
+        }
+    });
+    rb.items(gpu, &b.stress, STRESS_ROWS * n, |e, x: V4| {
+        let i = e / STRESS_ROWS;
+        if e % STRESS_ROWS == 0 {
+            st.s[i][..4].copy_from_slice(&x.map(|v| v as f64));
+        } else {
+            st.s[i][4] = x[0] as f64;
+            st.s[i][5] = x[1] as f64;
+            st.p[i] = x[2] as f64;
+        }
+    });
+    rb.items(gpu, &b.scal, n, |i, x: V4| {
+        st.ep[i] = x[0] as f64;
+        st.d[i] = x[1] as f64;
+        st.temp[i] = scene.mat(i).t_room + x[2] as f64;
+        st.e[i] = x[3] as f64;
+    });
+    rb.items(gpu, &b.scal2, n, |i, x: V4| {
+        st.wp[i] = x[0] as f64;
+        st.epdot[i] = x[1] as f64;
+        st.wext[i] = x[2] as f64;
+    });
+    rb.items(gpu, &b.flags, n, |i, x: u32| st.failed[i] = x & FLAG_FAILED != 0);
+    let words = st.active.len();
+    rb.items(gpu, &b.active, words, |k, x: u32| st.active[k] = x);
+    rb.items(gpu, &b.kern, KERN_ROWS * n, |e, x: V4| {
+        let (i, r) = (e / KERN_ROWS, e % KERN_ROWS);
+        let k = &mut st.kernel[i];
+        if r < 3 {
+            for (c, &l) in x[..3].iter().enumerate() {
+                k.l[(r, c)] = l as f64;
+            }
+            k.c[r] = x[3] as f64;
+        } else {
+            k.inv_s = x[0] as f64;
+            k.fallback = x[1] != 0.0;
+        }
+    });
+    st
+}

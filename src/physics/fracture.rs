@@ -1,0 +1,127 @@
+//! Crack topology: bond removal and the truncated-cone visibility criterion (SPEC §7), in reference
+//! coordinates (total Lagrangian).
+
+use nalgebra::Vector3;
+
+use crate::scene::Pairs;
+
+/// Is `j` hidden from `i` behind the failed particle `f`? With axis `a = (X_f - X_i)/|X_f - X_i|`,
+/// `s = (X_j - X_i).a` and `rho_j = |X_j - X_i - s a|`, `j` is hidden when `s > |X_f - X_i|` and
+/// `rho_j <= (dx/2) s / |X_f - X_i|`: a cone with apex at `i` and a cross-section of diameter `dx` at `f`
+/// (SPEC §7).
+pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f64) -> bool {
+    let axis = xf - xi;
+    let d = axis.norm();
+    if d <= 0.0 {
+        return false;
+    }
+    let a = axis / d;
+    let rel = xj - xi;
+    let s = rel.dot(&a);
+    if s <= d {
+        return false;
+    }
+    let rho = (rel - a * s).norm();
+    rho <= 0.5 * dx * s / d
+}
+
+/// The CSR indices of every pair removed when the particles `failed` fail together, decided from the
+/// activity before the removal (`active(k)`), so the result does not depend on the order of the failures.
+/// Each removed pair appears in both directions. Sorted, without duplicates.
+pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], dx: f64) -> Vec<usize> {
+    let v = |i: usize| Vector3::new(x0[i][0], x0[i][1], x0[i][2]);
+    let mut out = Vec::new();
+    let mut remove = |i: usize, kij: usize, j: u32| {
+        out.push(kij);
+        if let Some(kji) = pairs.find(j as usize, i as u32) {
+            out.push(kji);
+        }
+    };
+    for &f in failed {
+        let f = f as usize;
+        for kf in pairs.range(f) {
+            if !active(kf) {
+                continue;
+            }
+            // `i` had `f` as a neighbour: the pair goes, and so does every pair of `i` through the cone behind `f`.
+            let i = pairs.neighbours[kf] as usize;
+            remove(f, kf, i as u32);
+            for ki in pairs.range(i) {
+                let j = pairs.neighbours[ki];
+                if active(ki) && j as usize != f && hidden_behind(v(i), v(f), v(j as usize), dx) {
+                    remove(i, ki, j);
+                }
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// The particles whose pair set a removal changes (both ends of every removed pair), sorted.
+pub fn touched_particles(pairs: &Pairs, removed: &[usize]) -> Vec<u32> {
+    let mut owner = Vec::with_capacity(removed.len() * 2);
+    for &k in removed {
+        let i = pairs.offsets.partition_point(|&o| o as usize <= k) - 1;
+        owner.push(i as u32);
+        owner.push(pairs.neighbours[k]);
+    }
+    owner.sort_unstable();
+    owner.dedup();
+    owner
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DX: f64 = 1.0;
+
+    fn hidden(j: [f64; 3]) -> bool {
+        // i at the origin, f one spacing along +x.
+        hidden_behind(Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0), Vector3::from(j), DX)
+    }
+
+    #[test]
+    fn straight_behind_is_hidden() {
+        assert!(hidden([2.0, 0.0, 0.0]));
+        assert!(hidden([1.5, 0.1, -0.1]));
+    }
+
+    #[test]
+    fn beside_or_in_front_is_visible() {
+        assert!(!hidden([0.5, 0.0, 0.0]), "in front of f");
+        assert!(!hidden([1.0, 0.0, 0.0]), "at f's distance (s = |X_f - X_i|): not behind");
+        assert!(!hidden([1.0, 1.0, 0.0]), "beside f");
+        assert!(!hidden([0.0, 1.0, 0.0]), "beside i");
+        assert!(!hidden([-2.0, 0.0, 0.0]), "behind i");
+        assert!(!hidden([2.0, 1.01, 0.0]), "just outside the cone (radius dx/2 * s/d = 1 at s = 2)");
+    }
+
+    #[test]
+    fn boundary_is_as_the_spec_writes() {
+        // rho = (dx/2) s / d exactly is hidden (<=); s = d exactly is not (>).
+        assert!(hidden([2.0, 1.0, 0.0]));
+        assert!(hidden([4.0, 0.0, 2.0]));
+        assert!(!hidden([1.0, 0.0, 0.0]));
+    }
+
+    #[test]
+    fn removal_is_symmetric_and_order_free() {
+        // A 1-D chain 0..6 with all pairs within 2.5: failing 3 cuts the chain at 3.
+        let x: Vec<[f64; 3]> = (0..7).map(|i| [i as f64, 0.0, 0.0]).collect();
+        let body = vec![0; 7];
+        let pairs = crate::scene::neighbours::build(&x, &body, 2.5);
+        let all = |_: usize| true;
+        let removed = pairs_to_remove(&pairs, &x, all, &[3], DX);
+        let has = |i: usize, j: u32| removed.contains(&pairs.find(i, j).unwrap());
+        for (i, j) in [(3, 1), (3, 2), (3, 4), (3, 5), (2, 4)] {
+            assert!(has(i, j) && has(j as usize, i as u32), "pair ({i}, {j})");
+        }
+        assert!(!has(1, 2) && !has(4, 5), "pairs on one side stay");
+        let two = pairs_to_remove(&pairs, &x, all, &[1, 5], DX);
+        assert_eq!(two, pairs_to_remove(&pairs, &x, all, &[5, 1], DX));
+        assert_eq!(touched_particles(&pairs, &removed), vec![1, 2, 3, 4, 5]);
+    }
+}

@@ -1,0 +1,458 @@
+//! CPU (f64) vs GPU (f32) engines, pass by pass from one shared non-trivial state, in both kernel modes
+//! and with hourglass control; then whole steps. Metric per field: `max_i |gpu_i - cpu_i| / max_i |cpu_i|`.
+//!
+//! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence -- --nocapture` to see the figures.
+//! Without an adapter every test prints `skipped: no GPU adapter` and passes.
+
+use std::sync::Arc;
+
+use nalgebra::Matrix3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use ringsph::engine::cpu::CpuEngine;
+use ringsph::engine::gpu::GpuEngine;
+use ringsph::engine::{Engine, Pass, State};
+use ringsph::physics::damage::DamageParams;
+use ringsph::physics::kernel::KernelMode;
+use ringsph::physics::material::{johnson_cook_hardening, Material};
+use ringsph::physics::stress::ModelSwitches;
+use ringsph::scene::bar::{build, BarSpec};
+use ringsph::scene::{Scene, Settings};
+
+/// Tolerance of the kernel pass.
+const TOL_KERNEL: f64 = 1e-5;
+/// Tolerance of every other pass.
+const TOL: f64 = 1e-4;
+
+/// A 3 mm notched bar (24 x 4 x 8 = 768 particles) with grips, the defect material and all model switches on.
+fn bar_scene(mode: KernelMode, hourglass: f64) -> Arc<Scene> {
+    let spec = BarSpec { length: 3.0e-3, v_end: 20.0, grip: 0.25e-3, ..BarSpec::default() };
+    let set = Settings {
+        name: format!("equivalence-{}", mode.as_str()),
+        material: Material::paper(),
+        kernel_mode: mode,
+        h_over_dx: 1.3,
+        xsph_eps: 0.5,
+        hourglass,
+        cfl: 0.3,
+        model: ModelSwitches::preset("model6").unwrap(),
+        damage: DamageParams::default(),
+        end_time: 1e-6,
+    };
+    Arc::new(build(&spec, &set))
+}
+
+/// `None` (after printing why) when there is no adapter.
+fn gpu_engine(scene: &Arc<Scene>) -> Option<GpuEngine> {
+    match GpuEngine::new(scene.clone()) {
+        Ok(g) => {
+            println!("adapter: {}", g.adapter());
+            Some(g)
+        }
+        Err(e) if e.starts_with("no GPU adapter") => {
+            println!("skipped: {e}");
+            None
+        }
+        Err(e) => panic!("gpu engine: {e}"),
+    }
+}
+
+/// A random symmetric deviator with von Mises equivalent `s_eq`.
+fn deviator_with(rng: &mut ChaCha8Rng, s_eq: f64) -> [f64; 6] {
+    let mut a: [f64; 6] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+    let tr = (a[0] + a[1] + a[2]) / 3.0;
+    for v in &mut a[..3] {
+        *v -= tr;
+    }
+    let ss = a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + 2.0 * (a[3] * a[3] + a[4] * a[4] + a[5] * a[5]);
+    let k = s_eq / (1.5 * ss).sqrt();
+    a.map(|v| v * k)
+}
+
+/// The shared state: strains ~1e-2 with noise, velocities ~10 m/s, stresses near yield, plastic strains up
+/// to 0.3 (half above the damage threshold), damage up to 0.2, a few particles about to fail and a few
+/// failed; `F`, `Fdot` and the kernels from the cpu engine so that they are consistent with `u`, `v`.
+fn shared_state(scene: &Arc<Scene>) -> State {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut st = State::initial(scene);
+    let n = scene.len();
+    let dx = scene.numerics.dx;
+    let c: [f64; 3] = std::array::from_fn(|a| scene.x0.iter().map(|x| x[a]).sum::<f64>() / n as f64);
+    for i in 0..n {
+        let x = scene.x0[i];
+        let r = [x[0] - c[0], x[1] - c[1], x[2] - c[2]];
+        let wave = (x[0] / (8.0 * dx)).sin();
+        st.u[i] = std::array::from_fn(|a| {
+            let strain = [1.0e-2, -3.0e-3, -3.0e-3][a];
+            strain * r[a] + 2.0e-3 * dx * wave + 1.0e-3 * dx * rng.random_range(-1.0..1.0)
+        });
+        for a in 0..3 {
+            st.v[i][a] += 3.0 * wave + rng.random_range(-2.0..2.0);
+        }
+        let mat = scene.mat(i);
+        let ep = rng.random_range(0.0..0.3);
+        let d = (scene.d0[i] + rng.random_range(0.0..0.2)).min(0.45);
+        st.ep[i] = ep;
+        st.d[i] = d;
+        let sy = (1.0 - d) * johnson_cook_hardening(mat, ep).0;
+        let over = rng.random_range(0.9..1.05);
+        st.s[i] = deviator_with(&mut rng, sy * over);
+        st.p[i] = rng.random_range(-5.0e7..5.0e7);
+        st.temp[i] = mat.t_room + rng.random_range(0.0..100.0);
+        st.e[i] = rng.random_range(0.0..2.0e4);
+        st.wp[i] = rng.random_range(0.0..2.0e4);
+        st.epdot[i] = rng.random_range(0.0..1.0e4);
+        st.wext[i] = rng.random_range(-1.0e-6..1.0e-6);
+        st.acc[i] = std::array::from_fn(|_| rng.random_range(-1.0e8..1.0e8));
+        if i % 97 == 13 {
+            st.failed[i] = true;
+            st.s[i] = [0.0; 6];
+            st.p[i] = 0.0;
+            st.d[i] = 0.5;
+        } else if i % 101 == 50 && scene.prescribed[i].is_none() {
+            // Plastic and on the brink of failure: this step's damage increment crosses D_c on both engines.
+            st.ep[i] = 0.2;
+            // D_c - 2e-5 (representable in f32), trial at 3x the degraded yield stress: dD ~ 8e-5.
+            st.d[i] = 0.5 - 2e-5;
+            let sy = 0.5 * johnson_cook_hardening(mat, 0.2).0;
+            st.s[i] = deviator_with(&mut rng, 3.0 * sy);
+        }
+    }
+    // Removed pairs (SPEC §7), symmetric: every pair of a few particles (which then fall back to shepard in
+    // corrected mode) and about 3% of all others.
+    let pairs = &scene.pairs;
+    let remove = |st: &mut State, i: usize, j: usize| {
+        for (a, b) in [(i, j), (j, i)] {
+            let k = pairs.find(a, b as u32).expect("symmetric pairs");
+            st.active[k / 32] &= !(1u32 << (k % 32));
+        }
+    };
+    for i in 0..n {
+        for k in pairs.range(i) {
+            let j = pairs.neighbours[k] as usize;
+            if j > i && (i % 89 == 3 || j % 89 == 3 || rng.random_bool(0.03)) {
+                remove(&mut st, i, j);
+            }
+        }
+    }
+    st.dt = scene.stable_dt(30.0, 1.0);
+    let mut cpu = CpuEngine::new(scene.clone());
+    cpu.load(&st);
+    cpu.run_pass(Pass::Deformation);
+    let mut shared = cpu.snapshot();
+    // Stress and scalars as drawn above (the deformation pass touches only F, Fdot).
+    shared.s = st.s;
+    shared.p = st.p;
+    shared
+}
+
+fn rel<const K: usize>(gpu: &[[f64; K]], cpu: &[[f64; K]]) -> f64 {
+    let mut num = 0.0f64;
+    let mut den = 0.0f64;
+    for (a, b) in gpu.iter().zip(cpu) {
+        for k in 0..K {
+            num = num.max((a[k] - b[k]).abs());
+            den = den.max(b[k].abs());
+        }
+    }
+    if den == 0.0 {
+        num
+    } else {
+        num / den
+    }
+}
+
+fn scalar(v: &[f64]) -> Vec<[f64; 1]> {
+    v.iter().map(|&x| [x]).collect()
+}
+
+fn h_of(f: &[[f64; 9]]) -> Vec<[f64; 9]> {
+    f.iter().map(|f| std::array::from_fn(|k| f[k] - if k % 4 == 0 { 1.0 } else { 0.0 })).collect()
+}
+
+/// Collects `(label, figure, tolerance)` rows, prints them and asserts at the end.
+struct Report {
+    rows: Vec<(String, f64, f64)>,
+}
+
+impl Report {
+    fn new() -> Self {
+        Report { rows: vec![] }
+    }
+
+    fn check(&mut self, label: &str, figure: f64, tol: f64) {
+        println!("  {label:<40} {figure:10.3e}  (tol {tol:.0e}){}", if figure <= tol { "" } else { "  FAIL" });
+        self.rows.push((label.to_string(), figure, tol));
+    }
+
+    /// Printed, not asserted: relative error of the change over the pass, `(gpu - s0) vs (cpu - s0)`.
+    fn info(&mut self, label: &str, figure: f64) {
+        println!("  {label:<40} {figure:10.3e}  (change over the pass; not asserted)");
+    }
+
+    fn finish(self) {
+        // NaN figures fail too.
+        let bad: Vec<_> = self.rows.iter().filter(|r| r.1.is_nan() || r.1 > r.2).collect();
+        assert!(bad.is_empty(), "fields above tolerance: {bad:?}");
+    }
+}
+
+fn change<const K: usize>(after: &[[f64; K]], before: &[[f64; K]]) -> Vec<[f64; K]> {
+    after.iter().zip(before).map(|(a, b)| std::array::from_fn(|k| a[k] - b[k])).collect()
+}
+
+fn change1(after: &[f64], before: &[f64]) -> Vec<[f64; 1]> {
+    after.iter().zip(before).map(|(a, b)| [a - b]).collect()
+}
+
+/// Loads `st` into both engines, runs `pass`, returns `(gpu, cpu)` snapshots.
+fn run_both(gpu: &mut GpuEngine, cpu: &mut CpuEngine, st: &State, pass: Pass) -> (State, State) {
+    gpu.load(st);
+    cpu.load(st);
+    gpu.run_pass(pass);
+    cpu.run_pass(pass);
+    (gpu.snapshot(), cpu.snapshot())
+}
+
+fn compare_passes(mode: KernelMode, hourglass: f64) {
+    let scene = bar_scene(mode, hourglass);
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let mut cpu = CpuEngine::new(scene.clone());
+    let st = shared_state(&scene);
+    let fallbacks = st.kernel.iter().filter(|k| k.fallback).count();
+    let active = (0..scene.pairs.len()).filter(|&k| st.pair_active(k)).count();
+    println!(
+        "mode {}, hourglass {hourglass}: {} particles, {active} of {} pairs active, {} cpu fallbacks, dt {:.3e} s",
+        mode.as_str(),
+        scene.len(),
+        scene.pairs.len(),
+        fallbacks,
+        st.dt
+    );
+    let mut r = Report::new();
+
+    let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Kernel);
+    let l = |s: &State| s.kernel.iter().map(|k| std::array::from_fn::<f64, 9, _>(|q| k.l[(q / 3, q % 3)])).collect::<Vec<_>>();
+    let cv = |s: &State| s.kernel.iter().map(|k| [k.c.x, k.c.y, k.c.z]).collect::<Vec<_>>();
+    let inv_s = |s: &State| s.kernel.iter().map(|k| [k.inv_s]).collect::<Vec<_>>();
+    r.check("kernel: L", rel(&l(&g), &l(&c)), TOL_KERNEL);
+    r.check("kernel: c", rel(&cv(&g), &cv(&c)), TOL_KERNEL);
+    r.check("kernel: 1/S", rel(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
+    let fb_diff = g.kernel.iter().zip(&c.kernel).filter(|(a, b)| a.fallback != b.fallback).count();
+    r.check("kernel: fallback flags differing", fb_diff as f64, 0.0);
+
+    let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Deformation);
+    r.check("deformation: F", rel(&g.f, &c.f), TOL);
+    r.check("deformation: H = F - I", rel(&h_of(&g.f), &h_of(&c.f)), TOL);
+    r.check("deformation: Fdot", rel(&g.fdot, &c.fdot), TOL);
+
+    let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Stress);
+    let trise = |s: &State| s.temp.iter().zip(&scene.material).map(|(t, &m)| [t - scene.materials[m as usize].t_room]).collect::<Vec<_>>();
+    r.check("stress: s", rel(&g.s, &c.s), TOL);
+    r.check("stress: p", rel(&scalar(&g.p), &scalar(&c.p)), TOL);
+    r.check("stress: ep", rel(&scalar(&g.ep), &scalar(&c.ep)), TOL);
+    r.check("stress: D", rel(&scalar(&g.d), &scalar(&c.d)), TOL);
+    r.check("stress: T - Tr", rel(&trise(&g), &trise(&c)), TOL);
+    r.check("stress: e", rel(&scalar(&g.e), &scalar(&c.e)), TOL);
+    r.check("stress: wp", rel(&scalar(&g.wp), &scalar(&c.wp)), TOL);
+    r.check("stress: epdot", rel(&scalar(&g.epdot), &scalar(&c.epdot)), TOL);
+    let failed_diff = g.failed.iter().zip(&c.failed).filter(|(a, b)| a != b).count();
+    let newly = c.failed.iter().zip(&st.failed).filter(|(a, b)| **a && !**b).count();
+    r.check(&format!("stress: failed flags differing ({newly} new)"), failed_diff as f64, 0.0);
+    assert!(newly > 0, "the shared state should make some particles fail");
+    r.info("stress: dep", rel(&change1(&g.ep, &st.ep), &change1(&c.ep, &st.ep)));
+    r.info("stress: dD", rel(&change1(&g.d, &st.d), &change1(&c.d, &st.d)));
+    r.info("stress: de", rel(&change1(&g.e, &st.e), &change1(&c.e, &st.e)));
+    r.info("stress: dT", rel(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
+
+    let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Force);
+    if hourglass > 0.0 {
+        let mut plain = Scene::clone(&scene);
+        plain.numerics.hourglass = 0.0;
+        let mut cpu0 = CpuEngine::new(Arc::new(plain));
+        cpu0.load(&st);
+        cpu0.run_pass(Pass::Force);
+        let share = rel(&change(&c.acc, &cpu0.snapshot().acc), &c.acc);
+        println!("  (hourglass share of the cpu acceleration: {share:.3e})");
+        assert!(share > 1e-2, "the hourglass test should exercise a visible hourglass force");
+    }
+    r.check("force: acc", rel(&g.acc, &c.acc), TOL);
+    r.check("force: v", rel(&g.v, &c.v), TOL);
+    r.check("force: wext", rel(&scalar(&g.wext), &scalar(&c.wext)), TOL);
+    r.info("force: dv", rel(&change(&g.v, &st.v), &change(&c.v, &st.v)));
+
+    let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Position);
+    r.check("position: u", rel(&g.u, &c.u), TOL);
+    r.info("position: du", rel(&change(&g.u, &st.u), &change(&c.u, &st.u)));
+    r.finish();
+}
+
+#[test]
+fn passes_match_shepard() {
+    compare_passes(KernelMode::Shepard, 0.0);
+}
+
+#[test]
+fn passes_match_corrected() {
+    compare_passes(KernelMode::Corrected, 0.0);
+}
+
+#[test]
+fn passes_match_with_hourglass() {
+    compare_passes(KernelMode::Corrected, 2.0);
+    compare_passes(KernelMode::Shepard, 2.0);
+}
+
+/// A load followed by a snapshot gives back the state to f32 precision.
+#[test]
+fn load_snapshot_round_trip() {
+    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let st = shared_state(&scene);
+    gpu.load(&st);
+    let back = gpu.snapshot();
+    let mut r = Report::new();
+    r.check("round trip: u", rel(&back.u, &st.u), 1e-7);
+    r.check("round trip: H", rel(&h_of(&back.f), &h_of(&st.f)), 1e-7);
+    r.check("round trip: s", rel(&back.s, &st.s), 1e-7);
+    r.check("round trip: T", rel(&scalar(&back.temp), &scalar(&st.temp)), 1e-7);
+    r.check("round trip: failed differing", back.failed.iter().zip(&st.failed).filter(|(a, b)| a != b).count() as f64, 0.0);
+    assert_eq!(back.active, st.active);
+    assert_eq!(back.step, st.step);
+    r.finish();
+}
+
+/// Whole steps from rest with the bar's initial velocity field: 200 steps in both engines.
+#[test]
+fn steps_match() {
+    for mode in [KernelMode::Shepard, KernelMode::Corrected] {
+        let scene = bar_scene(mode, 0.0);
+        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let mut cpu = CpuEngine::new(scene.clone());
+        let dt = scene.stable_dt(30.0, 1.0);
+        gpu.set_dt(dt);
+        cpu.set_dt(dt);
+        let steps = 200;
+        gpu.advance(steps).unwrap();
+        cpu.advance(steps).unwrap();
+        let (g, c) = (gpu.snapshot(), cpu.snapshot());
+        assert_eq!(g.step, steps);
+        assert!((g.time - c.time).abs() <= 1e-12 * c.time);
+        let max_ep = c.ep.iter().cloned().fold(0.0, f64::max);
+        println!("mode {} after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
+        let mut r = Report::new();
+        r.check("steps: u", rel(&g.u, &c.u), 1e-3);
+        r.check("steps: v", rel(&g.v, &c.v), 1e-3);
+        r.check("steps: H", rel(&h_of(&g.f), &h_of(&c.f)), 1e-3);
+        r.check("steps: s", rel(&g.s, &c.s), 1e-3);
+        r.check("steps: p", rel(&scalar(&g.p), &scalar(&c.p)), 1e-3);
+        r.check("steps: wext", rel(&scalar(&g.wext), &scalar(&c.wext)), 1e-3);
+        if max_ep > 0.0 {
+            r.check("steps: ep", rel(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
+        }
+        r.finish();
+    }
+}
+
+/// The kernel pass alone reproduces `L = G^-T` to f32 precision: `sum_j V_j (X_j - X_i) (x) gW_ij = I`.
+#[test]
+fn corrected_kernel_reproduces_identity() {
+    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let st = gpu.snapshot();
+    let h = scene.numerics.h;
+    let mut worst = 0.0f64;
+    for i in 0..scene.len() {
+        let k = &st.kernel[i];
+        if k.fallback {
+            continue;
+        }
+        let mut m = Matrix3::zeros();
+        for p in scene.pairs.range(i) {
+            let j = scene.pairs.neighbours[p] as usize;
+            let xi = nalgebra::Vector3::from(scene.x0[i]);
+            let xj = nalgebra::Vector3::from(scene.x0[j]);
+            let (w, gw) = ringsph::physics::kernel::kernel_pair(xi - xj, h);
+            m += (xj - xi) * k.grad(w, gw).transpose() * scene.volume[j];
+        }
+        worst = worst.max((m - Matrix3::identity()).abs().max());
+    }
+    println!("max |sum V (X_j - X_i) (x) gW - I| with gpu kernels: {worst:.3e}");
+    assert!(worst < 1e-5, "{worst}");
+}
+
+/// Reads series.csv into (header, rows).
+fn read_series(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("series.csv")).expect("series.csv");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(|c| c.parse().expect("number")).collect()).collect();
+    (header, rows)
+}
+
+/// The shipped `bar-5k` case, 200 steps through the runner on both engines: every series column within
+/// 1e-3 relative (`max_rows |gpu - cpu| / max_rows |cpu|`); `energy_residual`, itself a ratio, within 1e-3
+/// absolute.
+#[test]
+fn bar_5k_series_match_after_200_steps() {
+    use ringsph::config::{case_path, Config};
+    use ringsph::engine::EngineKind;
+    use ringsph::run::{run, RunOptions};
+    let cfg = Config::load(&case_path("bar-5k").unwrap(), &[]).unwrap();
+    let scene = Arc::new(cfg.build_scene());
+    if gpu_engine(&scene).is_none() {
+        return;
+    }
+    let base = std::env::temp_dir().join(format!("ringsph-equivalence-{}", std::process::id()));
+    let mut series = Vec::new();
+    for (engine, name) in [(EngineKind::Cpu, "cpu"), (EngineKind::Gpu, "gpu")] {
+        let out = base.join(name);
+        let summary = run(&cfg, &RunOptions { engine, out: out.clone(), steps: Some(200), quiet: true }).unwrap();
+        assert_eq!(summary.engine, name);
+        assert_eq!(summary.steps, 200);
+        println!("{name}: {} particles, {:.2} s wall", summary.particles, summary.wall_s);
+        series.push(read_series(&out));
+    }
+    let _ = std::fs::remove_dir_all(&base);
+    let (gh, grows) = &series[1];
+    let (ch, crows) = &series[0];
+    assert_eq!(gh, ch);
+    assert_eq!(grows.len(), crows.len());
+    println!("bar-5k, 200 steps, {} rows:", crows.len());
+    let mut r = Report::new();
+    for (col, name) in ch.iter().enumerate() {
+        let g: Vec<[f64; 1]> = grows.iter().map(|row| [row[col]]).collect();
+        let c: Vec<[f64; 1]> = crows.iter().map(|row| [row[col]]).collect();
+        let figure = if name == "energy_residual" {
+            g.iter().zip(&c).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0, f64::max)
+        } else {
+            rel(&g, &c)
+        };
+        r.check(&format!("series: {name}"), figure, 1e-3);
+    }
+    r.finish();
+}
+
+/// A new engine holds `State::initial` (uploaded without building it on the host) and the kernel pass's
+/// kernels.
+#[test]
+fn new_engine_starts_from_the_initial_state() {
+    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let g = gpu.snapshot();
+    let mut cpu = CpuEngine::new(scene.clone());
+    let c = cpu.snapshot();
+    let want = State::initial(&scene);
+    assert_eq!(g.active, want.active);
+    assert_eq!(g.failed, want.failed);
+    assert!(g.u.iter().chain(&g.acc).all(|x| *x == [0.0; 3]));
+    assert!(g.f == want.f && g.fdot == want.fdot && g.s == want.s);
+    assert!(g.p.iter().chain(&g.ep).chain(&g.e).chain(&g.wp).chain(&g.epdot).chain(&g.wext).all(|&x| x == 0.0));
+    assert_eq!(g.temp, want.temp);
+    let mut r = Report::new();
+    r.check("initial: v", rel(&g.v, &want.v), 1e-7);
+    r.check("initial: D", rel(&scalar(&g.d), &scalar(&want.d)), 1e-7);
+    let l = |s: &State| s.kernel.iter().map(|k| std::array::from_fn::<f64, 9, _>(|q| k.l[(q / 3, q % 3)])).collect::<Vec<_>>();
+    r.check("initial: kernel L", rel(&l(&g), &l(&c)), TOL_KERNEL);
+    r.finish();
+}

@@ -1,0 +1,18 @@
+//! Every WGSL shader (common.wgsl + pass) parses, validates and builds a pipeline for each entry point.
+
+use ringsph::engine::gpu::{device, shaders};
+
+#[test]
+fn every_shader_compiles() {
+    let gpu = match device::open() {
+        Ok(g) => g,
+        Err(e) => {
+            println!("skipped: {e}");
+            return;
+        }
+    };
+    println!("adapter: {}", gpu.describe());
+    if let Err(e) = shaders::validate_all(&gpu.device) {
+        panic!("shader validation failed:\n{e}");
+    }
+}
