@@ -19,6 +19,7 @@ pub struct CpuEngine {
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
     spline: Spline,
+    cache: Option<PairKernels>,
     step: u64,
     time: f64,
     dt: f64,
@@ -58,25 +59,96 @@ fn sym_out(m: &Matrix3<f64>) -> [f64; 6] {
     [m[(0, 0)], m[(1, 1)], m[(2, 2)], m[(0, 1)], m[(1, 2)], m[(0, 2)]]
 }
 
-/// The reference data every neighbour loop reads: positions, pairs, their activity, the spline.
+/// The reference data every neighbour loop reads: positions, pairs, their activity, the spline, and the
+/// kernel values per pair where they were cached.
 struct Topology<'a> {
     scene: &'a Scene,
     x0: &'a [Vector3<f64>],
     active: &'a [u32],
     spline: Spline,
+    cache: &'a Option<PairKernels>,
+}
+
+/// `Wt_ij` and `gradWt_ij` of every CSR pair. They depend on reference positions only (total Lagrangian),
+/// so they are computed once; kept only while they fit [`PAIR_CACHE_BYTES`] (the 366k bar's 26M pairs
+/// would need 0.8 GB: there the kernel is evaluated on the fly, with the same function).
+struct PairKernels {
+    w: Vec<f64>,
+    g: Vec<Vector3<f64>>,
+}
+
+/// Memory the cpu engine may spend on cached pair kernels.
+pub const PAIR_CACHE_BYTES: usize = 256 << 20;
+
+impl PairKernels {
+    fn build(scene: &Scene, x0: &[Vector3<f64>], spline: Spline) -> Option<Self> {
+        let n = scene.pairs.len();
+        if n * (8 + 24) > PAIR_CACHE_BYTES {
+            return None;
+        }
+        let mut w = vec![0.0; n];
+        let mut g = vec![Vector3::zeros(); n];
+        let mut d = Vec::new();
+        for i in 0..scene.len() {
+            let r = scene.pairs.range(i);
+            d.clear();
+            d.extend(scene.pairs.neighbours[r.clone()].iter().map(|&j| x0[i] - x0[j as usize]));
+            spline.rows(&d, &mut w[r.clone()], &mut g[r]);
+        }
+        Some(PairKernels { w, g })
+    }
 }
 
 impl Topology<'_> {
-    /// Active neighbours of `i` with the raw kernel pair values `(j, Wt_ij, gradWt_ij)`.
+    /// Calls `f(j, Wt_ij, gradWt_ij)` for every active neighbour `j` of `i`. `rows` is scratch space for
+    /// the on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise).
     #[inline]
-    fn pairs_of(&self, i: usize) -> impl Iterator<Item = (usize, f64, Vector3<f64>)> + '_ {
+    fn visit(&self, i: usize, rows: &mut Rows, mut f: impl FnMut(usize, f64, Vector3<f64>)) {
+        let on = |k: usize| self.active[k >> 5] >> (k & 31) & 1 == 1;
+        let nb = &self.scene.pairs.neighbours;
+        if let Some(c) = self.cache {
+            for k in self.scene.pairs.range(i) {
+                if on(k) {
+                    f(nb[k] as usize, c.w[k], c.g[k]);
+                }
+            }
+            return;
+        }
+        rows.j.clear();
+        rows.d.clear();
         let xi = self.x0[i];
-        self.scene.pairs.range(i).filter(move |&k| self.active[k >> 5] >> (k & 31) & 1 == 1).map(move |k| {
-            let j = self.scene.pairs.neighbours[k] as usize;
-            let (w, gw) = self.spline.pair(xi - self.x0[j]);
-            (j, w, gw)
-        })
+        for k in self.scene.pairs.range(i) {
+            if on(k) {
+                rows.j.push(nb[k]);
+                rows.d.push(xi - self.x0[nb[k] as usize]);
+            }
+        }
+        let n = rows.j.len();
+        rows.w.resize(n, 0.0);
+        rows.g.resize(n, Vector3::zeros());
+        self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
+        for k in 0..n {
+            f(rows.j[k] as usize, rows.w[k], rows.g[k]);
+        }
     }
+}
+
+/// One particle's active neighbours with their kernel values, reused across particles by each rayon task
+/// (evaluating a whole row at once lets the kernel arithmetic vectorise).
+#[derive(Default)]
+struct Rows {
+    j: Vec<u32>,
+    d: Vec<Vector3<f64>>,
+    w: Vec<f64>,
+    g: Vec<Vector3<f64>>,
+}
+
+
+/// The topology of an engine, borrowing only the fields it names (so passes may write the others).
+macro_rules! topology {
+    ($e:expr) => {
+        Topology { scene: &$e.scene, x0: &$e.x0, active: &$e.active, spline: $e.spline, cache: &$e.cache }
+    };
 }
 
 /// Minimum particles per rayon task (keeps scheduling overhead small against ~50-80 pairs each).
@@ -84,12 +156,14 @@ const CHUNK: usize = 256;
 
 impl CpuEngine {
     pub fn new(scene: Arc<Scene>) -> Self {
-        let x0 = scene.x0.iter().map(v3).collect();
+        let x0: Vec<Vector3<f64>> = scene.x0.iter().map(v3).collect();
         let youngs = scene.materials.iter().map(|m| m.youngs_modulus()).collect();
+        let spline = Spline::new(scene.numerics.h);
         let mut e = CpuEngine {
+            cache: PairKernels::build(&scene, &x0, spline),
             x0,
             youngs,
-            spline: Spline::new(scene.numerics.h),
+            spline,
             step: 0,
             time: 0.0,
             dt: 0.0,
@@ -160,17 +234,17 @@ impl CpuEngine {
 
     /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
     fn deformation_pass(&mut self) {
-        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline }; // split borrows
+        let topo = topology!(self);
         let (u, v, kernel, mp, vol) = (&self.u, &self.v, &self.kernel, &self.mp, &self.scene.volume);
-        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, fdot))| {
+        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each_init(Rows::default, |rows, (i, (f, fdot))| {
             if mp[i].failed {
                 return;
             }
             let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
-            for (j, w, gw) in topo.pairs_of(i) {
+            topo.visit(i, rows, |j, w, gw| {
                 su.add(u[j] - u[i], vol[j], w, gw);
                 sv.add(v[j] - v[i], vol[j], w, gw);
-            }
+            });
             *f = Matrix3::identity() + su.gradient(&kernel[i]);
             *fdot = sv.gradient(&kernel[i]);
         });
@@ -210,7 +284,7 @@ impl CpuEngine {
 
     /// Force pass (SPEC §3, §4): `a^n`, `v^{n+1/2}`, prescribed velocities and their work.
     fn force_pass(&mut self) {
-        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline };
+        let topo = topology!(self);
         let sc = &*self.scene;
         let (dt, alpha) = (self.dt, sc.numerics.hourglass);
         let (q_mat, q_vec, u, f, youngs) = (&self.q_mat, &self.q_vec, &self.u, &self.f, &self.youngs);
@@ -220,9 +294,9 @@ impl CpuEngine {
             .zip(self.wext.par_iter_mut())
             .enumerate()
             .with_min_len(CHUNK)
-            .for_each(|(i, ((acc, v), wext))| {
+            .for_each_init(Rows::default, |rows, (i, ((acc, v), wext))| {
                 let mut force = Vector3::zeros();
-                for (j, w, gw) in topo.pairs_of(i) {
+                topo.visit(i, rows, |j, w, gw| {
                     let mut fij = ((q_mat[i] + q_mat[j]) * gw + (q_vec[i] - q_vec[j]) * w) * sc.volume[j];
                     if alpha > 0.0 {
                         // Ganzenmuller (2015): penalise the pair's deviation from the linear fields of F_i, F_j.
@@ -236,7 +310,7 @@ impl CpuEngine {
                         fij -= xij * (0.5 * alpha * sc.volume[j] * w * e / xij0.norm_squared() * delta / r);
                     }
                     force += fij;
-                }
+                });
                 *acc = force * (sc.volume[i] / sc.mass[i]);
                 let v_pred = *v + *acc * dt;
                 match sc.prescribed[i] {
@@ -252,7 +326,7 @@ impl CpuEngine {
 
     /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
     fn position_pass(&mut self) {
-        let topo = Topology { scene: &self.scene, x0: &self.x0, active: &self.active, spline: self.spline };
+        let topo = topology!(self);
         let sc = &*self.scene;
         let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
         let (v, f, mp, kernel) = (&self.v, &self.f, &self.mp, &self.kernel);
@@ -265,13 +339,13 @@ impl CpuEngine {
         } else {
             Vec::new()
         };
-        self.u.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, u)| {
+        self.u.par_iter_mut().enumerate().with_min_len(CHUNK).for_each_init(Rows::default, |rows, (i, u)| {
             let mut vhat = v[i];
             if eps > 0.0 && sc.prescribed[i].is_none() && !mp[i].failed {
                 let mut sum = Vector3::zeros();
-                for (j, w, _) in topo.pairs_of(i) {
+                topo.visit(i, rows, |j, w, _| {
                     sum += (v[j] - v[i]) * (sc.mass[j] / (0.5 * (rho[i] + rho[j])) * w);
-                }
+                });
                 vhat += sum * (eps * kernel[i].inv_s);
             }
             *u += vhat * dt;

@@ -94,6 +94,21 @@ impl Spline {
         }
         (self.cw * w, xij * (self.cg * dw / r))
     }
+
+    /// `pair` for a whole neighbour row at once, branch-free so that the compiler can vectorise it:
+    /// `w[k], g[k]` from `d[k] = X_i - X_j`.
+    pub fn rows(&self, d: &[Vector3<f64>], w: &mut [f64], g: &mut [Vector3<f64>]) {
+        for ((d, w), g) in d.iter().zip(w.iter_mut()).zip(g.iter_mut()) {
+            let r = d.norm();
+            let q = r * self.inv_h;
+            let a = (2.0 - q).max(0.0);
+            let inner = q < 1.0;
+            let wq = if inner { 1.0 - 1.5 * q * q + 0.75 * q * q * q } else { 0.25 * a * a * a };
+            let dq = if inner { -3.0 * q + 2.25 * q * q } else { -0.75 * a * a };
+            *w = self.cw * wq;
+            *g = d * if r > 0.0 { self.cg * dq / r } else { 0.0 };
+        }
+    }
 }
 
 /// `Wt(0)`, the self term of the Shepard sum.

@@ -30,10 +30,10 @@ impl GradientSums {
     #[inline]
     pub fn add(&mut self, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
         let g = gw * vj;
-        for r in 0..3 {
-            for c in 0..3 {
-                self.a[(r, c)] += df[r] * g[c];
-            }
+        // Column by column (nalgebra is column-major): a += df g^T.
+        for c in 0..3 {
+            let col = &mut self.a.column_mut(c);
+            *col += df * g[c];
         }
         self.b += df * (vj * w);
     }
