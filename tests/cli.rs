@@ -79,3 +79,24 @@ fn a_short_run_writes_its_outputs() {
     assert!(!out_dir.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+#[test]
+fn a_diverging_run_stops_and_says_where() {
+    // Corrected kernel on the smallest support at CFL 1: unstable within ~600 steps.
+    let out_dir = scratch("diverge");
+    let out = cli()
+        .args(["--case", "bar-5k", "--engine", "cpu", "--steps", "1500", "--quiet"])
+        .args(["--set", "time.cfl=1.0", "--set", "kernel.h_over_dx=1.0", "--set", "kernel.mode=corrected", "--set", "numerics.xsph_eps=0"])
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "diverged");
+    let msg = summary["message"].as_str().unwrap();
+    assert!(msg.starts_with("non-finite ") && msg.contains("at step"), "{msg}");
+    assert!(summary["steps"].as_u64().unwrap() < 1500);
+    assert!(out_dir.join("series.csv").exists());
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

@@ -192,7 +192,8 @@ pub const RETURN_ITERATIONS: usize = 12;
 pub fn radial_return(trial: &Matrix3<f64>, ep: f64, g: f64, yield_at: impl Fn(f64) -> (f64, f64)) -> Return {
     let s_eq = von_mises(trial);
     let (sy0, _) = yield_at(ep);
-    if s_eq <= sy0 || g <= 0.0 {
+    // A non-finite trial (a diverging run) passes through unchanged, for the run's divergence check.
+    if !s_eq.is_finite() || s_eq <= sy0 || g <= 0.0 {
         return Return { s: *trial, dep: 0.0, yield_stress: 0.0 };
     }
     let mut dep = (s_eq - sy0) / (3.0 * g);
