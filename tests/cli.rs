@@ -46,6 +46,12 @@ fn bad_input_exits_2_naming_the_field() {
     fails_naming(&["--case", "bar-5k", "--set", "kernel.mode=cubic"], "kernel.mode = \"cubic\"");
     fails_naming(&["--case", "bar-5k", "--end-time", "3 mm"], "time.end = \"3 mm\"");
     fails_naming(&["--case", "no-such-case"], "no-such-case");
+    // Damage parameters (issue: damage and fracture).
+    fails_naming(&["--case", "bar-5k", "--set", "damage.D_c=1.0"], "damage.D_c = 1.0: must be in (0, 1)");
+    fails_naming(&["--case", "bar-5k", "--set", "damage.S=\"-1 MPa\""], "damage.S = \"-1 MPa\": must be positive");
+    fails_naming(&["--case", "bar-5k", "--set", "damage.weibull_sd=0"], "damage.weibull_sd = 0: must be positive");
+    fails_naming(&["--case", "bar-5k", "--set", "damage.weibull_mean=-0.1"], "damage.weibull_mean = -0.1");
+    fails_naming(&["--case", "bar-5k", "--set", "model=model7"], "model = \"model7\"");
     // Flags clap parses itself: its own (multi-line) message, the same exit code.
     fails(&["--case", "bar-5k", "--engine", "tpu"], "'tpu' for '--engine", false);
 }
@@ -86,7 +92,7 @@ fn a_diverging_run_stops_and_says_where() {
     let out_dir = scratch("diverge");
     let out = cli()
         .args(["--case", "bar-5k", "--engine", "cpu", "--steps", "1500", "--quiet"])
-        .args(["--set", "time.cfl=1.0", "--set", "kernel.h_over_dx=1.0", "--set", "kernel.mode=corrected", "--set", "numerics.xsph_eps=0"])
+        .args(["--set", "model=model1", "--set", "time.cfl=1.0", "--set", "kernel.h_over_dx=1.0", "--set", "kernel.mode=corrected", "--set", "numerics.xsph_eps=0"])
         .arg("--out")
         .arg(&out_dir)
         .output()
