@@ -15,7 +15,6 @@ use crate::scene::Scene;
 
 pub struct CpuEngine {
     scene: Arc<Scene>,
-    x0: Vec<Vector3<f64>>,
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
     spline: Spline,
@@ -63,7 +62,6 @@ fn sym_out(m: &Matrix3<f64>) -> [f64; 6] {
 /// kernel values per pair where they were cached.
 struct Topology<'a> {
     scene: &'a Scene,
-    x0: &'a [Vector3<f64>],
     active: &'a [u32],
     spline: Spline,
     cache: &'a Option<PairKernels>,
@@ -81,7 +79,8 @@ struct PairKernels {
 pub const PAIR_CACHE_BYTES: usize = 256 << 20;
 
 impl PairKernels {
-    fn build(scene: &Scene, x0: &[Vector3<f64>], spline: Spline) -> Option<Self> {
+    fn build(scene: &Scene, spline: Spline) -> Option<Self> {
+        let x0 = |i: usize| v3(&scene.x0[i]);
         let n = scene.pairs.len();
         if n * (8 + 24) > PAIR_CACHE_BYTES {
             return None;
@@ -92,7 +91,7 @@ impl PairKernels {
         for i in 0..scene.len() {
             let r = scene.pairs.range(i);
             d.clear();
-            d.extend(scene.pairs.neighbours[r.clone()].iter().map(|&j| x0[i] - x0[j as usize]));
+            d.extend(scene.pairs.neighbours[r.clone()].iter().map(|&j| x0(i) - x0(j as usize)));
             spline.rows(&d, &mut w[r.clone()], &mut g[r]);
         }
         Some(PairKernels { w, g })
@@ -100,6 +99,12 @@ impl PairKernels {
 }
 
 impl Topology<'_> {
+    /// Reference position `X_i`.
+    #[inline]
+    fn x(&self, i: usize) -> Vector3<f64> {
+        v3(&self.scene.x0[i])
+    }
+
     /// Calls `f(j, Wt_ij, gradWt_ij)` for every active neighbour `j` of `i`. `rows` is scratch space for
     /// the on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise).
     #[inline]
@@ -116,11 +121,11 @@ impl Topology<'_> {
         }
         rows.j.clear();
         rows.d.clear();
-        let xi = self.x0[i];
+        let xi = self.x(i);
         for k in self.scene.pairs.range(i) {
             if on(k) {
                 rows.j.push(nb[k]);
-                rows.d.push(xi - self.x0[nb[k] as usize]);
+                rows.d.push(xi - self.x(nb[k] as usize));
             }
         }
         let n = rows.j.len();
@@ -147,7 +152,7 @@ struct Rows {
 /// The topology of an engine, borrowing only the fields it names (so passes may write the others).
 macro_rules! topology {
     ($e:expr) => {
-        Topology { scene: &$e.scene, x0: &$e.x0, active: &$e.active, spline: $e.spline, cache: &$e.cache }
+        Topology { scene: &$e.scene, active: &$e.active, spline: $e.spline, cache: &$e.cache }
     };
 }
 
@@ -156,12 +161,10 @@ const CHUNK: usize = 256;
 
 impl CpuEngine {
     pub fn new(scene: Arc<Scene>) -> Self {
-        let x0: Vec<Vector3<f64>> = scene.x0.iter().map(v3).collect();
         let youngs = scene.materials.iter().map(|m| m.youngs_modulus()).collect();
         let spline = Spline::new(scene.numerics.h);
         let mut e = CpuEngine {
-            cache: PairKernels::build(&scene, &x0, spline),
-            x0,
+            cache: PairKernels::build(&scene, spline),
             youngs,
             spline,
             step: 0,
@@ -192,7 +195,7 @@ impl CpuEngine {
         let mut sums = KernelSums::new(sc.volume[i], h);
         for k in sc.pairs.range(i).filter(|&k| self.active[k >> 5] >> (k & 31) & 1 == 1) {
             let j = sc.pairs.neighbours[k] as usize;
-            sums.add(self.x0[i] - self.x0[j], sc.volume[j], h);
+            sums.add(v3(&sc.x0[i]) - v3(&sc.x0[j]), sc.volume[j], h);
         }
         correction(&sums, sc.numerics.kernel_mode)
     }
@@ -300,7 +303,7 @@ impl CpuEngine {
                     let mut fij = ((q_mat[i] + q_mat[j]) * gw + (q_vec[i] - q_vec[j]) * w) * sc.volume[j];
                     if alpha > 0.0 {
                         // Ganzenmuller (2015): penalise the pair's deviation from the linear fields of F_i, F_j.
-                        let xij0 = topo.x0[j] - topo.x0[i];
+                        let xij0 = topo.x(j) - topo.x(i);
                         let du = u[j] - u[i];
                         let xij = xij0 + du;
                         let r = xij.norm();
