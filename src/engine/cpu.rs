@@ -105,25 +105,21 @@ impl Topology<'_> {
         v3(&self.scene.x0[i])
     }
 
-    /// Calls `f(j, Wt_ij, gradWt_ij)` for every active neighbour `j` of `i`. `rows` is scratch space for
-    /// the on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise).
-    #[inline]
-    fn visit(&self, i: usize, rows: &mut Rows, mut f: impl FnMut(usize, f64, Vector3<f64>)) {
-        let on = |k: usize| self.active[k >> 5] >> (k & 31) & 1 == 1;
+    /// The active neighbours `j` of `i` with `(j, Wt_ij, gradWt_ij)`. `rows` is scratch space for the
+    /// on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise). An iterator, not a
+    /// callback, so that each pass's loop body and accumulators stay in one function (and in registers).
+    #[inline(always)]
+    fn pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> PairIter<'s> {
         let nb = &self.scene.pairs.neighbours;
+        let range = self.scene.pairs.range(i);
         if let Some(c) = self.cache {
-            for k in self.scene.pairs.range(i) {
-                if on(k) {
-                    f(nb[k] as usize, c.w[k], c.g[k]);
-                }
-            }
-            return;
+            return PairIter::Cached { k: range.start, end: range.end, active: self.active, nb, c };
         }
         rows.j.clear();
         rows.d.clear();
         let xi = self.x(i);
-        for k in self.scene.pairs.range(i) {
-            if on(k) {
+        for k in range {
+            if self.active[k >> 5] >> (k & 31) & 1 == 1 {
                 rows.j.push(nb[k]);
                 rows.d.push(xi - self.x(nb[k] as usize));
             }
@@ -132,8 +128,39 @@ impl Topology<'_> {
         rows.w.resize(n, 0.0);
         rows.g.resize(n, Vector3::zeros());
         self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
-        for k in 0..n {
-            f(rows.j[k] as usize, rows.w[k], rows.g[k]);
+        PairIter::Rows { rows, k: 0 }
+    }
+}
+
+enum PairIter<'a> {
+    Cached { k: usize, end: usize, active: &'a [u32], nb: &'a [u32], c: &'a PairKernels },
+    Rows { rows: &'a Rows, k: usize },
+}
+
+impl Iterator for PairIter<'_> {
+    type Item = (usize, f64, Vector3<f64>);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        match self {
+            PairIter::Cached { k, end, active, nb, c } => {
+                while *k < *end {
+                    let kk = *k;
+                    *k += 1;
+                    if active[kk >> 5] >> (kk & 31) & 1 == 1 {
+                        return Some((nb[kk] as usize, c.w[kk], c.g[kk]));
+                    }
+                }
+                None
+            }
+            PairIter::Rows { rows, k } => {
+                let kk = *k;
+                if kk >= rows.j.len() {
+                    return None;
+                }
+                *k += 1;
+                Some((rows.j[kk] as usize, rows.w[kk], rows.g[kk]))
+            }
         }
     }
 }
@@ -244,10 +271,11 @@ impl CpuEngine {
                 return;
             }
             let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
-            topo.visit(i, rows, |j, w, gw| {
-                su.add(u[j] - u[i], vol[j], w, gw);
-                sv.add(v[j] - v[i], vol[j], w, gw);
-            });
+            let (ui, vi) = (u[i], v[i]);
+            for (j, w, gw) in topo.pairs(i, rows) {
+                su.add(u[j] - ui, vol[j], w, gw);
+                sv.add(v[j] - vi, vol[j], w, gw);
+            }
             *f = Matrix3::identity() + su.gradient(&kernel[i]);
             *fdot = sv.gradient(&kernel[i]);
         });
@@ -299,8 +327,9 @@ impl CpuEngine {
             .with_min_len(CHUNK)
             .for_each_init(Rows::default, |rows, (i, ((acc, v), wext))| {
                 let mut force = Vector3::zeros();
-                topo.visit(i, rows, |j, w, gw| {
-                    let mut fij = ((q_mat[i] + q_mat[j]) * gw + (q_vec[i] - q_vec[j]) * w) * sc.volume[j];
+                let (qmi, qvi) = (q_mat[i], q_vec[i]);
+                for (j, w, gw) in topo.pairs(i, rows) {
+                    let mut fij = ((qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * w) * sc.volume[j];
                     if alpha > 0.0 {
                         // Ganzenmuller (2015): penalise the pair's deviation from the linear fields of F_i, F_j.
                         let xij0 = topo.x(j) - topo.x(i);
@@ -313,7 +342,7 @@ impl CpuEngine {
                         fij -= xij * (0.5 * alpha * sc.volume[j] * w * e / xij0.norm_squared() * delta / r);
                     }
                     force += fij;
-                });
+                }
                 *acc = force * (sc.volume[i] / sc.mass[i]);
                 let v_pred = *v + *acc * dt;
                 match sc.prescribed[i] {
@@ -346,9 +375,10 @@ impl CpuEngine {
             let mut vhat = v[i];
             if eps > 0.0 && sc.prescribed[i].is_none() && !mp[i].failed {
                 let mut sum = Vector3::zeros();
-                topo.visit(i, rows, |j, w, _| {
-                    sum += (v[j] - v[i]) * (sc.mass[j] / (0.5 * (rho[i] + rho[j])) * w);
-                });
+                let (vi, rhoi) = (v[i], rho[i]);
+                for (j, w, _) in topo.pairs(i, rows) {
+                    sum += (v[j] - vi) * (sc.mass[j] / (0.5 * (rhoi + rho[j])) * w);
+                }
                 vhat += sum * (eps * kernel[i].inv_s);
             }
             *u += vhat * dt;

@@ -27,7 +27,7 @@ impl Default for GradientSums {
 }
 
 impl GradientSums {
-    #[inline]
+    #[inline(always)]
     pub fn add(&mut self, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
         let g = gw * vj;
         // Column by column (nalgebra is column-major): a += df g^T.
