@@ -85,7 +85,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let flag = interrupted();
     let started = Instant::now();
 
-    let mut state = engine.snapshot();
+    let mut state = engine.observe();
     let (v_max, j_max) = speed_and_dilatation(&state);
     let mut dt = scene.stable_dt(v_max, j_max);
     engine.set_dt(dt);
@@ -110,7 +110,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         engine.advance(n)?;
         done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
-        state = engine.snapshot();
+        state = engine.observe();
         if let Some((what, i)) = first_non_finite(&state) {
             status = "diverged";
             message = Some(format!("non-finite {what} at particle {i}, detected at step {}", state.step));
@@ -159,7 +159,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         energy_residual: ledger.max_residual,
         status: status.to_string(),
         message,
-        kernel_fallbacks: state.kernel.iter().filter(|k| k.fallback).count(),
+        kernel_fallbacks: engine.kernel_fallbacks(),
         first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
         first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
         fragments: row.fragments,

@@ -434,6 +434,17 @@ impl Engine for CpuEngine {
             .collect();
     }
 
+    fn observe(&mut self) -> State {
+        let kernel = std::mem::take(&mut self.kernel);
+        let st = self.snapshot();
+        self.kernel = kernel;
+        st
+    }
+
+    fn kernel_fallbacks(&mut self) -> usize {
+        self.kernel.iter().filter(|k| k.fallback).count()
+    }
+
     fn snapshot(&mut self) -> State {
         let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         State {

@@ -141,6 +141,15 @@ pub trait Engine {
     fn load(&mut self, state: &State);
     /// A host copy of the whole state.
     fn snapshot(&mut self) -> State;
+    /// A host copy for measurements: the whole state but `kernel`, which is derived from `active` and
+    /// left empty where the engine can skip it (the 366k bar's kernels are 40 MB of host memory).
+    fn observe(&mut self) -> State {
+        self.snapshot()
+    }
+    /// How many particles' `corrected` kernel fell back to `shepard` (SPEC §7).
+    fn kernel_fallbacks(&mut self) -> usize {
+        self.snapshot().kernel.iter().filter(|k| k.fallback).count()
+    }
     /// Sets the time step used by the following steps.
     fn set_dt(&mut self, dt: f64);
     /// Advances `steps` full steps.
