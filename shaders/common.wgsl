@@ -22,8 +22,10 @@ struct Params {
     dmg_t: f32,
     dmg_c: f32,
     dmg_ep_threshold: f32,
-    _pad0: f32,
-    _pad1: f32,
+    /// Initial spacing `dx` (SPEC §7's cone diameter).
+    dx: f32,
+    /// Half-width of the band about the cone's surface where the host's f64 decision is used (layout::CONE_BAND).
+    cone_band: f32,
 }
 
 /// Material constants, all f32 (host mirror: engine::gpu::layout::GpuMaterial; physics::material::Material
@@ -65,6 +67,8 @@ const KERNEL_CORRECTED: u32 = 1u;
 const MIN_CORRECTED_NEIGHBOURS: u32 = 6u;
 const MIN_CORRECTION_DET: f32 = 1e-2;
 const RETURN_ITERATIONS: u32 = 12u;
+/// Most workgroups of an indirect fracture dispatch (layout::FRACTURE_MAX_GROUPS).
+const FRACTURE_MAX_GROUPS: u32 = 65535u;
 
 /// Whether pair `k` is active, given word `k / 32` of the bitset (SPEC §7; mirrors State::pair_active).
 fn bit_set(word: u32, k: u32) -> bool {
@@ -109,6 +113,58 @@ fn kernel_pair(xij: vec3f, inv_h: f32, w_norm: f32) -> vec4f {
 /// Raw kernel value `Wt_ij` only (SPEC §1; the `.0` of physics::kernel::kernel_pair).
 fn kernel_value(xij: vec3f, inv_h: f32, w_norm: f32) -> f32 {
     return w_norm * spline(length(xij) * inv_h);
+}
+
+/// Running sums of one particle's kernel normalisation: `S`, `grad S`, `G` and the active neighbour count
+/// (SPEC §1; mirrors physics::kernel::KernelSums).
+struct KernelSums {
+    s: f32,
+    grad_s: vec3f,
+    g: mat3x3f,
+    count: u32,
+}
+
+/// The sums holding only the self term `V_i Wt(0)` (mirrors KernelSums::new).
+fn kernel_sums_self(vi: f32, w_norm: f32) -> KernelSums {
+    return KernelSums(vi * w_norm, vec3f(0.0), mat3x3f(), 0u);
+}
+
+/// Adds active neighbour `j`, `xij = X_i - X_j`, volume `vj` (mirrors KernelSums::add).
+fn kernel_sums_add(acc: KernelSums, xij: vec3f, vj: f32, inv_h: f32, w_norm: f32) -> KernelSums {
+    let kw = kernel_pair(xij, inv_h, w_norm);
+    return KernelSums(acc.s + vj * kw.w, acc.grad_s + vj * kw.xyz, acc.g + outer(-xij * vj, kw.xyz), acc.count + 1u);
+}
+
+/// The four `kern` rows `(L_r, c_r) x3, (1/S, fallback, count, 0)` of the sums, shepard or corrected with the
+/// shepard fallback (SPEC §1; mirrors physics::kernel::correction).
+fn kernel_rows(acc: KernelSums, mode: u32) -> array<vec4f, 4> {
+    let inv_s = 1.0 / acc.s;
+    // shepard: L = I / S, c = -grad S / S^2 (physics::kernel::shepard)
+    var l = identity3() * inv_s;
+    var c = -acc.grad_s * (inv_s * inv_s);
+    var fallback = 0.0;
+    if (mode == KERNEL_CORRECTED) {
+        let det = determinant(acc.g);
+        if (acc.count >= MIN_CORRECTED_NEIGHBOURS && det > MIN_CORRECTION_DET) {
+            // L = G^-T = cofactor(G) / det G, c = 0
+            l = cofactor(acc.g) * (1.0 / det);
+            c = vec3f(0.0);
+        } else {
+            fallback = 1.0;
+        }
+    }
+    return array<vec4f, 4>(vec4f(row(l, 0u), c.x), vec4f(row(l, 1u), c.y), vec4f(row(l, 2u), c.z),
+        vec4f(inv_s, fallback, f32(acc.count), 0.0));
+}
+
+/// The three `qmat` rows `(Q_r, q_r)` of `Q = P L`, `q = P c`, `P = J sigma F^-T = sigma cofactor(F)`, from the
+/// Cauchy stress, `H = F - I` and the first three `kern` rows (SPEC §3; mirrors physics::kinematics::pk1 and
+/// CpuEngine::stress_products; the caller zeroes failed particles).
+fn stress_products(sigma: mat3x3f, h: mat3x3f, k0: vec4f, k1: vec4f, k2: vec4f) -> array<vec4f, 3> {
+    let p = sigma * cofactor(identity3() + h);
+    let q = p * mat_rows(k0.xyz, k1.xyz, k2.xyz);
+    let qv = p * vec3f(k0.w, k1.w, k2.w);
+    return array<vec4f, 3>(vec4f(row(q, 0u), qv.x), vec4f(row(q, 1u), qv.y), vec4f(row(q, 2u), qv.z));
 }
 
 /// The matrix with rows `r0, r1, r2`.

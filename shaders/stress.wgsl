@@ -11,6 +11,10 @@
 @group(0) @binding(7) var<storage, read_write> scal: array<vec4f>;
 @group(0) @binding(8) var<storage, read_write> scal2: array<vec4f>;
 @group(0) @binding(9) var<storage, read_write> qmat: array<vec4f>;
+/// The step's new failures for the fracture pass: `[count, i...]` (fracture.wgsl, gpu::fracture).
+@group(0) @binding(10) var<storage, read_write> fail_list: array<atomic<u32>>;
+/// Indirect dispatch arguments of the fracture pass: one workgroup per failure (at most FRACTURE_MAX_GROUPS).
+@group(0) @binding(11) var<storage, read_write> fail_args: array<atomic<u32>>;
 
 /// What the stress pass keeps per particle (mirrors physics::stress::MaterialPoint; `dtemp = T - Tr`).
 struct MaterialPoint {
@@ -113,22 +117,28 @@ fn store_point(i: u32, mp: MaterialPoint) {
     }
 }
 
-/// `Q = P L`, `q = P c` with `P = J sigma F^-T = sigma cofactor(F)` (SPEC §3; mirrors
-/// physics::kinematics::pk1 and the end of CpuEngine::stress_pass); zero for failed particles.
+/// `Q = P L`, `q = P c` (SPEC §3; common.wgsl's stress_products, as the end of CpuEngine::stress_pass);
+/// zero for failed particles.
 fn store_q(i: u32, mp: MaterialPoint, h: mat3x3f) {
-    var q = mat3x3f();
-    var qv = vec3f(0.0);
+    var rows = array<vec4f, 3>(vec4f(0.0), vec4f(0.0), vec4f(0.0));
     if (!mp.failed && 1.0 + det_minus_one(h) != 0.0) {
-        let p = (mp.s - identity3() * mp.p) * cofactor(identity3() + h);
-        let k0 = kern[4u * i];
-        let k1 = kern[4u * i + 1u];
-        let k2 = kern[4u * i + 2u];
-        q = p * mat_rows(k0.xyz, k1.xyz, k2.xyz);
-        qv = p * vec3f(k0.w, k1.w, k2.w);
+        rows = stress_products(mp.s - identity3() * mp.p, h, kern[4u * i], kern[4u * i + 1u], kern[4u * i + 2u]);
     }
-    qmat[3u * i] = vec4f(row(q, 0u), qv.x);
-    qmat[3u * i + 1u] = vec4f(row(q, 1u), qv.y);
-    qmat[3u * i + 2u] = vec4f(row(q, 2u), qv.z);
+    qmat[3u * i] = rows[0];
+    qmat[3u * i + 1u] = rows[1];
+    qmat[3u * i + 2u] = rows[2];
+}
+
+/// Appends `i` to the step's new failures and adds its workgroup to the fracture pass's indirect dispatch
+/// (the `newly_failed` of CpuEngine::stress_pass; the order of the list does not matter, SPEC §7).
+fn record_failure(i: u32) {
+    let slot = atomicAdd(&fail_list[0], 1u);
+    if (slot + 1u < arrayLength(&fail_list)) {
+        atomicStore(&fail_list[slot + 1u], i);
+    }
+    if (slot < FRACTURE_MAX_GROUPS) {
+        atomicAdd(&fail_args[0], 1u);
+    }
 }
 
 /// Stress pass (SPEC §5, §6; mirrors CpuEngine::stress_pass).
@@ -141,9 +151,13 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let h = load_h(i);
     let fd = mat_rows(fdot[3u * i].xyz, fdot[3u * i + 1u].xyz, fdot[3u * i + 2u].xyz);
     let mat = materials[flags[i] & FLAG_MATERIAL];
-    let mp = update_material_point(load_point(i), h, fd, params.dt, mat);
+    let before = load_point(i);
+    let mp = update_material_point(before, h, fd, params.dt, mat);
     store_point(i, mp);
     store_q(i, mp, h);
+    if (mp.failed && !before.failed) {
+        record_failure(i);
+    }
 }
 
 /// `Q`, `q` of the current stress without updating it, after a load (mirrors the end of CpuEngine::load).

@@ -2,7 +2,8 @@
 //! and with hourglass control; then whole steps. Metric per field: `max_i |gpu_i - cpu_i| / max_i |cpu_i|`.
 //!
 //! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence -- --nocapture` to see the figures.
-//! Without an adapter every test prints `skipped: no GPU adapter` and passes.
+//! Without an adapter every test prints `skipped: no GPU adapter` and passes. The fracture topology (SPEC §7)
+//! beyond the Fracture row of the pass comparison is in tests/equivalence_fracture.rs.
 
 use std::sync::Arc;
 
@@ -264,6 +265,18 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
     r.info("stress: dD", rel(&change1(&g.d, &st.d), &change1(&c.d, &st.d)));
     r.info("stress: de", rel(&change1(&g.e, &st.e), &change1(&c.e, &st.e)));
     r.info("stress: dT", rel(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
+
+    // Fracture after that stress pass (SPEC §7): the loaded failures and the stress pass's own.
+    gpu.run_pass(Pass::Fracture);
+    cpu.run_pass(Pass::Fracture);
+    let (g, c) = (gpu.snapshot(), cpu.snapshot());
+    let removed: u32 = st.active.iter().zip(&c.active).map(|(a, b)| (a & !b).count_ones()).sum();
+    let differing: u32 = g.active.iter().zip(&c.active).map(|(a, b)| (a ^ b).count_ones()).sum();
+    r.check(&format!("fracture: pairs differing ({removed} removed)"), differing as f64, 0.0);
+    assert!(removed > 0, "the fracture pass should remove pairs");
+    r.check("fracture: kernel L", rel(&l(&g), &l(&c)), TOL_KERNEL);
+    r.check("fracture: kernel c", rel(&cv(&g), &cv(&c)), TOL_KERNEL);
+    r.check("fracture: kernel 1/S", rel(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Force);
     if hourglass > 0.0 {

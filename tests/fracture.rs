@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{arc, small_bar};
+use common::scripted_failure;
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, Pass, State};
 use ringsph::physics::damage::{initial_damage, DamageParams};
@@ -31,28 +31,6 @@ fn momentum(scene: &ringsph::scene::Scene, st: &State) -> [f64; 3] {
         }
     }
     p
-}
-
-/// A free bar moving and deforming, with the particles of `slabs` mid-length cross-sections failed by script.
-pub fn scripted_failure(slabs: usize) -> (std::sync::Arc<ringsph::scene::Scene>, State, Vec<usize>) {
-    let mut scene = small_bar(3.0, &["model=model6"]);
-    for (i, x) in scene.x0.iter().enumerate() {
-        let k = i as f64;
-        scene.v0[i] = [20.0 * (x[0] / 3e-3 - 0.5) + 3.0, 2.0 * (k * 1.3).sin(), 2.0 * (k * 0.7).cos()];
-    }
-    let scene = arc(scene);
-    let mut eng = CpuEngine::new(scene.clone());
-    eng.set_dt(scene.stable_dt(25.0, 1.0));
-    eng.advance(20).unwrap();
-    let mut st = eng.snapshot();
-    let dx = scene.numerics.dx;
-    let mid: Vec<usize> =
-        (0..scene.len()).filter(|&i| (0..slabs).any(|s| (scene.x0[i][0] - (12.5 + s as f64) * dx).abs() < 1e-9)).collect();
-    for &i in &mid {
-        st.failed[i] = true;
-        st.d[i] = 0.5;
-    }
-    (scene, st, mid)
 }
 
 #[test]

@@ -55,3 +55,52 @@ pub fn interior(scene: &Scene, i: usize, layers: f64) -> bool {
     }
     (0..3).all(|a| x[a] - lo[a] >= layers * dx - 1e-12 && hi[a] - x[a] >= layers * dx - 1e-12)
 }
+
+/// A free 3 mm bar (model6) moving and deforming for 20 cpu steps, with the particles of `slabs`
+/// mid-length cross-sections failed by script (their pairs still active: the next fracture pass prunes
+/// them). `sets` are extra config overrides. Returns the scene, the state and the failed particles.
+pub fn scripted_failure_with(slabs: usize, sets: &[&str]) -> (Arc<Scene>, ringsph::engine::State, Vec<usize>) {
+    use ringsph::engine::cpu::CpuEngine;
+    use ringsph::engine::Engine;
+    let mut all = vec!["model=model6"];
+    all.extend_from_slice(sets);
+    let mut scene = small_bar(3.0, &all);
+    for (i, x) in scene.x0.iter().enumerate() {
+        let k = i as f64;
+        scene.v0[i] = [20.0 * (x[0] / 3e-3 - 0.5) + 3.0, 2.0 * (k * 1.3).sin(), 2.0 * (k * 0.7).cos()];
+    }
+    let scene = arc(scene);
+    let mut eng = CpuEngine::new(scene.clone());
+    eng.set_dt(scene.stable_dt(25.0, 1.0));
+    eng.advance(20).unwrap();
+    let mut st = eng.snapshot();
+    let dx = scene.numerics.dx;
+    let mid: Vec<usize> =
+        (0..scene.len()).filter(|&i| (0..slabs).any(|s| (scene.x0[i][0] - (12.5 + s as f64) * dx).abs() < 1e-9)).collect();
+    for &i in &mid {
+        st.failed[i] = true;
+        st.d[i] = 0.5;
+    }
+    (scene, st, mid)
+}
+
+/// `scripted_failure_with(slabs, &[])`.
+pub fn scripted_failure(slabs: usize) -> (Arc<Scene>, ringsph::engine::State, Vec<usize>) {
+    scripted_failure_with(slabs, &[])
+}
+
+/// The gpu engine, or `None` (after printing why) when there is no adapter.
+pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine> {
+    use ringsph::engine::Engine;
+    match ringsph::engine::gpu::GpuEngine::new(scene.clone()) {
+        Ok(g) => {
+            println!("adapter: {}", g.adapter());
+            Some(g)
+        }
+        Err(e) if e.starts_with("no GPU adapter") => {
+            println!("skipped: {e}");
+            None
+        }
+        Err(e) => panic!("gpu engine: {e}"),
+    }
+}

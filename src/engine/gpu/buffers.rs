@@ -18,7 +18,11 @@ const FLUSH: u64 = 32 << 20;
 /// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
 /// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, 0) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
 /// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*). Pairs: `offsets` (N+1), `nbr`, `active` (one bit
-/// per pair, exactly `State::active`; a plain u32 storage buffer that the fracture pass may bind as atomics).
+/// per pair, exactly `State::active`; a plain u32 storage buffer that the fracture pass binds as atomics).
+/// Fracture (SPEC §7, `gpu::fracture`): `pos0_lo` (X - origin - pos0, 0) · `remove_bits` (one bit per pair,
+/// zero between passes) · `fail_list`, `touch_list` (`[count, index...]`, N+1) · `touch_bits` (one bit per
+/// particle) · `fail_args`, `touch_args` (indirect dispatch arguments `[x, 1, 1]`) · `args_reset` (`[0, 1, 1]`,
+/// copied over both at the end of each fracture pass).
 pub struct Buffers {
     pub params: wgpu::Buffer,
     pub materials: wgpu::Buffer,
@@ -38,18 +42,33 @@ pub struct Buffers {
     pub offsets: wgpu::Buffer,
     pub nbr: wgpu::Buffer,
     pub active: wgpu::Buffer,
+    pub pos0_lo: wgpu::Buffer,
+    pub remove_bits: wgpu::Buffer,
+    pub fail_list: wgpu::Buffer,
+    pub fail_args: wgpu::Buffer,
+    pub touch_list: wgpu::Buffer,
+    pub touch_args: wgpu::Buffer,
+    pub touch_bits: wgpu::Buffer,
+    pub args_reset: wgpu::Buffer,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
 
 fn storage(device: &wgpu::Device, label: &str, bytes: u64) -> wgpu::Buffer {
+    with_usage(device, label, bytes, wgpu::BufferUsages::STORAGE)
+}
+
+fn with_usage(device: &wgpu::Device, label: &str, bytes: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: bytes.max(VEC4).next_multiple_of(4),
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+        usage: usage | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
         mapped_at_creation: false,
     })
 }
+
+/// Indirect dispatch arguments with no workgroups.
+pub const NO_WORKGROUPS: [u32; 4] = [0, 1, 1, 0];
 
 impl Buffers {
     /// Creates all buffers and uploads what never changes (reference positions, pairs, materials,
@@ -104,6 +123,14 @@ impl Buffers {
             offsets: storage(d, "offsets", (n + 1) * 4),
             nbr: storage(d, "nbr", npairs * 4),
             active: storage(d, "active", npairs.div_ceil(32) * 4),
+            pos0_lo: vec4s("pos0_lo", 1),
+            remove_bits: storage(d, "remove_bits", npairs.div_ceil(32) * 4),
+            fail_list: storage(d, "fail_list", (n + 1) * 4),
+            fail_args: with_usage(d, "fail_args", 16, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT),
+            touch_list: storage(d, "touch_list", (n + 1) * 4),
+            touch_args: with_usage(d, "touch_args", 16, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT),
+            touch_bits: storage(d, "touch_bits", n.div_ceil(32) * 4),
+            args_reset: with_usage(d, "args_reset", 16, wgpu::BufferUsages::empty()),
             origin: bbox_centre(&scene.x0),
         };
         let mut up = Uploader::new(gpu);
@@ -119,6 +146,15 @@ impl Buffers {
             let v = scene.prescribed[i].unwrap_or([0.0; 3]);
             [v[0] as f32, v[1] as f32, v[2] as f32, 0.0]
         });
+        up.items(&b.pos0_lo, scene.len(), |i| {
+            let x = scene.x0[i];
+            // What the f32 `pos0` above leaves out.
+            let lo = |a: usize| ((x[a] - o[a]) - ((x[a] - o[a]) as f32) as f64) as f32;
+            [lo(0), lo(1), lo(2), 0.0]
+        });
+        for args in [&b.fail_args, &b.touch_args, &b.args_reset] {
+            up.bytes(args, 0, bytemuck::cast_slice(&NO_WORKGROUPS));
+        }
         up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));
         up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours));
         up.flush();

@@ -17,6 +17,17 @@ pub const MODEL_DAMAGE: u32 = 1;
 pub const MODEL_EXTRA_RATE: u32 = 2;
 pub const MODEL_HEATING: u32 = 4;
 
+/// Half-width, in units of `dx`, of the band about the truncated cone's surface (SPEC §7) inside which the
+/// gpu fracture pass does not trust its f32 margins and takes the f64 decision from the host-built cone
+/// table instead. The table holds every triple within `2 * CONE_BAND * dx` (f64 margins), so the decision is
+/// the reference's whenever the f32 margins are within `CONE_BAND * dx` of the f64 ones (they are within
+/// ~1e-6 dx, positions being split into f32 hi + lo parts).
+pub const CONE_BAND: f64 = 5e-5;
+
+/// Indirect dispatches of the fracture pass: at most this many workgroups (one per failure; the WebGPU
+/// default limit). More failures in one step are taken in turns by the same workgroups.
+pub const FRACTURE_MAX_GROUPS: u32 = 65535;
+
 /// Per-particle vec4 counts of the multi-row buffers.
 pub const KERN_ROWS: usize = 4;
 pub const MAT_ROWS: usize = 3;
@@ -40,8 +51,11 @@ pub struct Params {
     pub dmg_t: f32,
     pub dmg_c: f32,
     pub dmg_ep_threshold: f32,
-    pub _pad0: f32,
-    pub _pad1: f32,
+    /// Initial spacing `dx` [m] (the cone's diameter at the failed particle, SPEC §7).
+    pub dx: f32,
+    /// Half-width of the band about the cone's surface where the fracture pass defers to the host's f64
+    /// decision (`CONE_BAND * dx`, see `gpu::fracture`).
+    pub cone_band: f32,
 }
 
 const _: () = assert!(std::mem::size_of::<Params>().is_multiple_of(16));
@@ -70,8 +84,8 @@ impl Params {
             dmg_t: scene.damage.t as f32,
             dmg_c: scene.damage.d_c as f32,
             dmg_ep_threshold: scene.damage.ep_threshold as f32,
-            _pad0: 0.0,
-            _pad1: 0.0,
+            dx: scene.numerics.dx as f32,
+            cone_band: (CONE_BAND * scene.numerics.dx) as f32,
         }
     }
 }

@@ -1,9 +1,12 @@
 //! The WGSL engine: the passes of `src/engine/mod.rs` as compute shaders on wgpu, in f32, with the whole
 //! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission;
-//! nothing is read back inside `advance`.
+//! nothing is read back inside `advance`. The fracture pass (`fracture.rs`) is recorded in every step and
+//! sized on the GPU by the stress pass's failure count: indirect dispatches of zero workgroups while
+//! nothing fails.
 
 pub mod buffers;
 pub mod device;
+pub mod fracture;
 pub mod layout;
 pub mod passes;
 pub mod shaders;
@@ -15,6 +18,7 @@ use super::{Engine, Pass, State};
 use crate::scene::Scene;
 use buffers::Buffers;
 use device::Gpu;
+use fracture::FracturePass;
 use layout::Params;
 use passes::{DeformationPass, ForcePass, KernelPass, PositionPass, StressPass};
 
@@ -31,6 +35,9 @@ pub struct GpuEngine {
     stress: StressPass,
     force: ForcePass,
     position: PositionPass,
+    /// Built where a particle may fail (damage on, or a load with failed particles); until then nothing can
+    /// fail and the fracture pass records nothing.
+    fracture: Option<FracturePass>,
     step: u64,
     time: f64,
     dt: f64,
@@ -44,12 +51,13 @@ impl GpuEngine {
         let params = Params::new(&scene, 0.0);
         let buffers = Buffers::new(&gpu, &scene, &params)?;
         let d = &gpu.device;
-        let engine = GpuEngine {
+        let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),
             deformation: DeformationPass::new(d, &buffers),
             stress: StressPass::new(d, &buffers),
             force: ForcePass::new(d, &buffers),
             position: PositionPass::new(d, &buffers),
+            fracture: None,
             scene: scene.clone(),
             gpu,
             buffers,
@@ -59,6 +67,9 @@ impl GpuEngine {
             dt: 0.0,
         };
         transfer::upload_initial(&engine.gpu, &engine.buffers, &scene);
+        if scene.model.damage {
+            engine.ensure_fracture()?;
+        }
         let mut enc = engine.encoder();
         engine.kernel.record(&mut enc, engine.n());
         engine.stress.record_form_q(&mut enc, engine.n());
@@ -71,6 +82,19 @@ impl GpuEngine {
         self.scene.len() as u32
     }
 
+    /// Builds the fracture pass (its cone table) unless it is there.
+    fn ensure_fracture(&mut self) -> Result<(), String> {
+        if self.fracture.is_none() {
+            self.fracture = Some(FracturePass::new(&self.gpu, &self.buffers, &self.scene)?);
+        }
+        Ok(())
+    }
+
+    /// Triples in the fracture pass's cone table (`None` before the pass is built).
+    pub fn cone_table_entries(&self) -> Option<usize> {
+        self.fracture.as_ref().map(|f| f.table_entries)
+    }
+
     fn write_params(&self) {
         self.gpu.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
@@ -81,8 +105,11 @@ impl GpuEngine {
             Pass::Kernel => self.kernel.record(enc, n),
             Pass::Deformation => self.deformation.record(enc, n),
             Pass::Stress => self.stress.record(enc, n),
-            // NOTE (CPU-side author): Pass::Fracture was added to the step for issue 3; the GPU pass is to come.
-            Pass::Fracture => {}
+            Pass::Fracture => {
+                if let Some(f) = &self.fracture {
+                    f.record(enc, &self.buffers);
+                }
+            }
             Pass::Force => self.force.record(enc, n),
             Pass::Position => self.position.record(enc, n),
         }
@@ -109,7 +136,16 @@ impl Engine for GpuEngine {
         self.params.dt = state.dt as f32;
         self.write_params();
         let with_kernel = transfer::upload_state(&self.gpu, &self.buffers, &self.scene, state);
+        // Failed particles with pairs still active are pruned by the next fracture pass (as CpuEngine::load).
+        let failed = fracture::loaded_failures(&self.scene, state);
+        if !failed.is_empty() {
+            if let Err(e) = self.ensure_fracture() {
+                panic!("gpu engine: {e}");
+            }
+        }
+        fracture::upload_failures(&self.gpu, &self.buffers, &failed);
         let mut enc = self.encoder();
+        fracture::clear_marks(&mut enc, &self.buffers);
         if !with_kernel {
             self.kernel.record(&mut enc, self.n());
         }

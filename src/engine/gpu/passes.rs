@@ -11,23 +11,23 @@ pub const WORKGROUP: u32 = 64;
 pub const MAX_STORAGE_BUFFERS: u32 = 13;
 
 #[derive(Clone, Copy)]
-enum Access {
+pub(super) enum Access {
     Uniform,
     Read,
     ReadWrite,
 }
 
-use Access::*;
+pub(super) use Access::*;
 
 /// Compiled pipelines of one shader (one per entry point) with their bind group.
-struct Program {
+pub(super) struct Program {
     pipelines: Vec<wgpu::ComputePipeline>,
     bind_group: wgpu::BindGroup,
     label: &'static str,
 }
 
 impl Program {
-    fn new(device: &wgpu::Device, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
+    pub(super) fn new(device: &wgpu::Device, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
         assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
@@ -91,6 +91,15 @@ impl Program {
         pass.set_pipeline(&self.pipelines[entry]);
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.dispatch_workgroups(groups, 1, 1);
+    }
+
+    /// Dispatches entry point `entry` with the workgroup count in `args` (`[x, y, z]`, written on the GPU)
+    /// in its own compute pass.
+    pub(super) fn record_indirect(&self, enc: &mut wgpu::CommandEncoder, entry: usize, args: &wgpu::Buffer) {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.label), timestamp_writes: None });
+        pass.set_pipeline(&self.pipelines[entry]);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.dispatch_workgroups_indirect(args, 0);
     }
 }
 
@@ -160,11 +169,13 @@ impl StressPass {
                 (ReadWrite, &b.scal),
                 (ReadWrite, &b.scal2),
                 (ReadWrite, &b.qmat),
+                (ReadWrite, &b.fail_list),
+                (ReadWrite, &b.fail_args),
             ],
         ))
     }
 
-    /// The stress update (entry `main`).
+    /// The stress update (entry `main`); appends the new failures to `fail_list` for the fracture pass.
     pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
         self.0.record(enc, 0, n);
     }

@@ -4,12 +4,14 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// Each pass shader: file name, body, entry points.
-pub const PASSES: [(&str, &str, &[&str]); 5] = [
+pub const PASSES: [(&str, &str, &[&str]); 7] = [
     ("kernel.wgsl", include_str!("../../../shaders/kernel.wgsl"), &["main"]),
     ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
     ("stress.wgsl", include_str!("../../../shaders/stress.wgsl"), &["main", "form_q"]),
     ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main"]),
     ("position.wgsl", include_str!("../../../shaders/position.wgsl"), &["main"]),
+    ("fracture.wgsl", include_str!("../../../shaders/fracture.wgsl"), &["decide", "apply"]),
+    ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),
 ];
 
 /// The full source of a pass shader (`common.wgsl` first).

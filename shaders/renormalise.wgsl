@@ -1,0 +1,53 @@
+// renormalise.wgsl: the last dispatch of the fracture pass (SPEC §7): kernel normalisation and `Q`, `q` of
+// each particle fracture.wgsl touched, one thread per particle of `touch_list` (indirect, zero workgroups
+// when nothing was removed). Mirrors the loop over touched_particles in CpuEngine::fracture_pass.
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read> pos0: array<vec4f>;
+@group(0) @binding(2) var<storage, read> offsets: array<u32>;
+@group(0) @binding(3) var<storage, read> nbr: array<u32>;
+@group(0) @binding(4) var<storage, read> active_bits: array<u32>;
+@group(0) @binding(5) var<storage, read> hdef: array<vec4f>;
+@group(0) @binding(6) var<storage, read> stress: array<vec4f>;
+@group(0) @binding(7) var<storage, read> flags: array<u32>;
+@group(0) @binding(8) var<storage, read> touch_list: array<u32>;
+@group(0) @binding(9) var<storage, read_write> touch_bits: array<atomic<u32>>;
+@group(0) @binding(10) var<storage, read_write> kern: array<vec4f>;
+@group(0) @binding(11) var<storage, read_write> qmat: array<vec4f>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    let t = gid.x;
+    if (t >= touch_list[0]) {
+        return;
+    }
+    let i = touch_list[1u + t];
+    // The kernel pass of kernel.wgsl for particle i (CpuEngine::kernel_of).
+    let xi = pos0[i];
+    var acc = kernel_sums_self(xi.w, params.w_norm);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        if (!bit_set(active_bits[k >> 5u], k)) {
+            continue;
+        }
+        let xj = pos0[nbr[k]];
+        acc = kernel_sums_add(acc, xi.xyz - xj.xyz, xj.w, params.inv_h, params.w_norm);
+    }
+    let kr = kernel_rows(acc, params.kernel_mode);
+    kern[4u * i] = kr[0];
+    kern[4u * i + 1u] = kr[1];
+    kern[4u * i + 2u] = kr[2];
+    kern[4u * i + 3u] = kr[3];
+    // Q = P L, q = P c with the new kernel (stress.wgsl's store_q; CpuEngine::stress_products).
+    var q = array<vec4f, 3>(vec4f(0.0), vec4f(0.0), vec4f(0.0));
+    let h = mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
+    if ((flags[i] & FLAG_FAILED) == 0u && 1.0 + det_minus_one(h) != 0.0) {
+        let s0 = stress[2u * i];
+        let s1 = stress[2u * i + 1u];
+        let sigma = sym3(s0.xyz, vec3f(s0.w, s1.x, s1.y)) - identity3() * s1.z;
+        q = stress_products(sigma, h, kr[0], kr[1], kr[2]);
+    }
+    qmat[3u * i] = q[0];
+    qmat[3u * i + 1u] = q[1];
+    qmat[3u * i + 2u] = q[2];
+    atomicAnd(&touch_bits[i >> 5u], ~(1u << (i & 31u)));
+}

@@ -1,0 +1,294 @@
+//! CPU (f64) vs GPU (f32) fracture topology (SPEC §7): from one shared state, the set of active pairs after
+//! pruning must be identical and the renormalised kernels agree to 1e-5; the failures may be scripted in
+//! the loaded state or found by the GPU's own stress pass; and over 200 steps in which particles fail.
+//!
+//! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence_fracture -- --nocapture` to see the
+//! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{gpu_engine, rel_diff, scripted_failure_with};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use ringsph::engine::cpu::CpuEngine;
+use ringsph::engine::gpu::GpuEngine;
+use ringsph::engine::{Engine, Pass, State};
+use ringsph::scene::Scene;
+
+/// Tolerance of the renormalised kernels (that of the kernel pass in tests/equivalence.rs).
+const TOL_KERNEL: f64 = 1e-5;
+/// Tolerance of the force pass that follows.
+const TOL: f64 = 1e-4;
+
+const MODES: [&str; 2] = ["kernel.mode=shepard", "kernel.mode=corrected"];
+
+fn active_count(s: &State) -> usize {
+    s.active.iter().map(|w| w.count_ones() as usize).sum()
+}
+
+/// The pairs active on one engine only, as `(i, j, active on gpu)`.
+fn differing_pairs(scene: &Scene, g: &State, c: &State) -> Vec<(usize, u32, bool)> {
+    (0..scene.len())
+        .flat_map(|i| scene.pairs.range(i).map(move |k| (i, k)))
+        .filter(|&(_, k)| g.pair_active(k) != c.pair_active(k))
+        .map(|(i, k)| (i, scene.pairs.neighbours[k], g.pair_active(k)))
+        .collect()
+}
+
+/// Particles whose kernel the cpu fracture pass changed (`before` -> `after`).
+fn renormalised(before: &State, after: &State) -> Vec<usize> {
+    (0..after.len()).filter(|&i| after.kernel[i] != before.kernel[i]).collect()
+}
+
+/// Asserts identical activity and prints/asserts the kernel differences, overall and over the particles
+/// the cpu renormalised. Returns the number of pairs removed (cpu).
+fn check_topology(label: &str, scene: &Scene, before: &State, g: &State, c: &State) -> usize {
+    let diff = differing_pairs(scene, g, c);
+    let removed = active_count(before) - active_count(c);
+    let touched = renormalised(before, c);
+    let l = |s: &State, ids: &[usize]| ids.iter().map(|&i| std::array::from_fn::<f64, 9, _>(|q| s.kernel[i].l[(q / 3, q % 3)])).collect::<Vec<_>>();
+    let cv = |s: &State, ids: &[usize]| ids.iter().map(|&i| [s.kernel[i].c.x, s.kernel[i].c.y, s.kernel[i].c.z]).collect::<Vec<_>>();
+    let inv_s = |s: &State, ids: &[usize]| ids.iter().map(|&i| [s.kernel[i].inv_s]).collect::<Vec<_>>();
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let figures = [
+        ("L", rel_diff(&l(g, &all), &l(c, &all)), rel_diff(&l(g, &touched), &l(c, &touched))),
+        ("c", rel_diff(&cv(g, &all), &cv(c, &all)), rel_diff(&cv(g, &touched), &cv(c, &touched))),
+        ("1/S", rel_diff(&inv_s(g, &all), &inv_s(c, &all)), rel_diff(&inv_s(g, &touched), &inv_s(c, &touched))),
+    ];
+    let fallback_diff = g.kernel.iter().zip(&c.kernel).filter(|(a, b)| a.fallback != b.fallback).count();
+    println!(
+        "  {label}: {removed} directed pairs removed, {} particles renormalised; pairs differing {}; fallback flags differing {fallback_diff}",
+        touched.len(),
+        diff.len()
+    );
+    for (name, every, only) in figures {
+        println!("    kernel {name:<4} all {every:9.3e}  renormalised {only:9.3e}  (tol {TOL_KERNEL:.0e})");
+        assert!(every <= TOL_KERNEL && only <= TOL_KERNEL, "{label}: kernel {name} differs by {every:e} / {only:e}");
+    }
+    assert!(diff.is_empty(), "{label}: pairs active on one engine only (i, j, active on gpu): {:?}", &diff[..diff.len().min(20)]);
+    assert_eq!(g.active, c.active);
+    assert_eq!(fallback_diff, 0, "{label}: fallback flags differ");
+    assert!(removed > 0 && !touched.is_empty(), "{label}: the fracture pass removed nothing");
+    removed
+}
+
+/// A force pass on both engines from where they are: `Q`, `q` of the renormalised particles enter it.
+fn check_force(label: &str, gpu: &mut GpuEngine, cpu: &mut CpuEngine) {
+    gpu.run_pass(Pass::Force);
+    cpu.run_pass(Pass::Force);
+    let (g, c) = (gpu.snapshot(), cpu.snapshot());
+    let acc = rel_diff(&g.acc, &c.acc);
+    println!("    force after pruning: acc {acc:9.3e}  (tol {TOL:.0e})");
+    assert!(acc <= TOL, "{label}: acceleration after pruning differs by {acc:e}");
+}
+
+/// Failures scripted in the loaded state (failed, pairs still active): load, fracture pass, compare.
+#[test]
+fn scripted_failures_prune_like_cpu() {
+    for set in MODES {
+        for slabs in [1, 2] {
+            let (scene, st, mid) = scripted_failure_with(slabs, &[set]);
+            let Some(mut gpu) = gpu_engine(&scene) else { return };
+            let mut cpu = CpuEngine::new(scene.clone());
+            gpu.load(&st);
+            cpu.load(&st);
+            println!("{set}, {slabs} failed slab(s) ({} particles), cone table {:?} entries", mid.len(), gpu.cone_table_entries());
+            gpu.run_pass(Pass::Fracture);
+            cpu.run_pass(Pass::Fracture);
+            let (g, c) = (gpu.snapshot(), cpu.snapshot());
+            check_topology(&format!("{set}, {slabs} slab(s)"), &scene, &st, &g, &c);
+            assert!(mid.iter().all(|&f| scene.pairs.range(f).all(|k| !g.pair_active(k))), "a failed particle keeps a pair");
+            check_force(set, &mut gpu, &mut cpu);
+            // A second fracture pass has nothing to do on either engine.
+            gpu.run_pass(Pass::Fracture);
+            assert_eq!(gpu.snapshot().active, c.active, "a second fracture pass changed the gpu's pairs");
+        }
+    }
+}
+
+/// Failures found by the GPU's own stress pass: particles loaded at `D = D_c` but not failed (two slabs and
+/// every 41st particle) fail in the stress pass on both engines; then the fracture pass prunes and
+/// renormalises. Compared after Stress + Fracture.
+#[test]
+fn stress_failures_prune_like_cpu() {
+    for set in MODES {
+        let (scene, mut st, mid) = scripted_failure_with(2, &[set]);
+        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let mut cpu = CpuEngine::new(scene.clone());
+        let mut doomed = mid.clone();
+        doomed.extend((0..scene.len()).filter(|i| i % 41 == 7 && !mid.contains(i)));
+        for &i in &doomed {
+            st.failed[i] = false;
+            st.d[i] = scene.damage.d_c;
+        }
+        gpu.load(&st);
+        cpu.load(&st);
+        gpu.run_pass(Pass::Stress);
+        cpu.run_pass(Pass::Stress);
+        let (gs, cs) = (gpu.snapshot(), cpu.snapshot());
+        let newly = cs.failed.iter().filter(|&&f| f).count();
+        let failed_diff = gs.failed.iter().zip(&cs.failed).filter(|(a, b)| a != b).count();
+        println!("{set}: {newly} particles failed in the stress pass ({} at D_c), flags differing {failed_diff}", doomed.len());
+        assert_eq!(failed_diff, 0);
+        assert!(newly >= doomed.len());
+        assert_eq!(gs.active, st.active, "the stress pass alone removes nothing");
+        gpu.run_pass(Pass::Fracture);
+        cpu.run_pass(Pass::Fracture);
+        let (g, c) = (gpu.snapshot(), cpu.snapshot());
+        check_topology(set, &scene, &st, &g, &c);
+        check_force(set, &mut gpu, &mut cpu);
+    }
+}
+
+/// A 3 mm bar stretched at ~7e4 1/s, plastic from the start (ep = 0.2 > the damage threshold), with 10% of
+/// the particles loaded at `D = D_c - delta`, delta up to 3e-2: they fail one by one during 200 steps, and
+/// pairs go. Every 10 steps both engines must hold the same failed particles and the same active pairs.
+#[test]
+fn steps_with_failures_match() {
+    for set in MODES {
+        let scene = Arc::new(common::small_bar(3.0, &["model=model6", set]));
+        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let mut cpu = CpuEngine::new(scene.clone());
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut st = State::initial(&scene);
+        for i in 0..scene.len() {
+            let x = scene.x0[i];
+            st.v[i] = [200.0 * (x[0] / 3e-3 - 0.5), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            st.ep[i] = 0.2;
+            if rng.random_bool(0.1) {
+                st.d[i] = scene.damage.d_c - rng.random_range(1e-4..3e-2);
+            }
+        }
+        st.dt = scene.stable_dt(100.0, 1.0);
+        gpu.load(&st);
+        cpu.load(&st);
+        println!("{set}: {} particles, {} at D_c - delta, dt {:.3e} s", scene.len(), st.d.iter().filter(|&&d| d > 0.49).count(), st.dt);
+        let mut first_mismatch = None;
+        for chunk in 1..=20 {
+            gpu.advance(10).unwrap();
+            cpu.advance(10).unwrap();
+            let (g, c) = (gpu.snapshot(), cpu.snapshot());
+            let failed = c.failed.iter().filter(|&&f| f).count();
+            let failed_diff: Vec<usize> = (0..scene.len()).filter(|&i| g.failed[i] != c.failed[i]).collect();
+            let pair_diff = differing_pairs(&scene, &g, &c);
+            println!(
+                "  step {:3}: {failed:3} failed, {} active pairs; failed differing {:?}, pairs differing {}",
+                10 * chunk,
+                active_count(&c),
+                failed_diff,
+                pair_diff.len()
+            );
+            if first_mismatch.is_none() && (!failed_diff.is_empty() || !pair_diff.is_empty()) {
+                let d: Vec<(usize, f64, f64)> = failed_diff.iter().map(|&i| (i, g.d[i], c.d[i])).collect();
+                first_mismatch = Some(format!("step {}: failed differing (i, D gpu, D cpu) {d:?}, {} pairs differing", 10 * chunk, pair_diff.len()));
+            }
+            if chunk == 20 {
+                assert!(failed > 5, "the test should fail several particles, failed {failed}");
+                assert!(active_count(&c) < active_count(&st), "the test should remove pairs");
+                let u = rel_diff(&g.u, &c.u);
+                println!("  after 200 steps: u differs by {u:.3e} (tol 1e-3)");
+                assert!(u <= 1e-3);
+            }
+        }
+        assert!(first_mismatch.is_none(), "{set}: {}", first_mismatch.unwrap());
+    }
+}
+
+/// The shipped bar-5k (notch, grips; its positions put ~87k triples exactly on cone surfaces, where f32
+/// and f64 roundings disagree and the gpu takes the host's f64 decision): a failed cross-section at
+/// mid-length and every 53rd particle failed by script, pruned on both engines.
+#[test]
+fn bar_5k_scripted_failures_prune_like_cpu() {
+    use ringsph::config::{case_path, Config};
+    let cfg = Config::load(&case_path("bar-5k").unwrap(), &["model=model6".to_string()]).unwrap();
+    let scene = Arc::new(cfg.build_scene());
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let mut cpu = CpuEngine::new(scene.clone());
+    let mut st = cpu.snapshot();
+    let dx = scene.numerics.dx;
+    let xs: Vec<f64> = scene.x0.iter().map(|x| x[0]).collect();
+    let mid_x = xs.iter().cloned().fold(f64::INFINITY, f64::min) + 0.5 * (xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - xs.iter().cloned().fold(f64::INFINITY, f64::min));
+    let plane = xs.iter().cloned().min_by(|a, b| (a - mid_x).abs().total_cmp(&(b - mid_x).abs())).unwrap();
+    let failed: Vec<usize> = (0..scene.len()).filter(|&i| (xs[i] - plane).abs() < 1e-3 * dx || i % 53 == 11).collect();
+    for &i in &failed {
+        st.failed[i] = true;
+        st.d[i] = scene.damage.d_c;
+    }
+    gpu.load(&st);
+    cpu.load(&st);
+    println!("bar-5k: {} particles, {} failed by script, cone table {:?} entries", scene.len(), failed.len(), gpu.cone_table_entries());
+    gpu.run_pass(Pass::Fracture);
+    cpu.run_pass(Pass::Fracture);
+    let (g, c) = (gpu.snapshot(), cpu.snapshot());
+    check_topology("bar-5k", &scene, &st, &g, &c);
+}
+
+/// No adapter needed: the cone table covers every triple the gpu cannot decide from its f32 margins. For
+/// every triple of bar-5k, with positions split into f32 hi + lo parts as the gpu holds them and the margins
+/// evaluated in f32 op by op (IEEE) and with fused multiply-adds (what a shader compiler may emit): each
+/// margin is within a tenth of the band of its f64 value, and the triple is either decided by signs clear of
+/// the band, the same way as `hidden_behind`, or found in the table with `hidden_behind`'s decision.
+#[test]
+fn cone_table_covers_what_f32_cannot_decide() {
+    use nalgebra::Vector3;
+    use ringsph::config::{case_path, Config};
+    use ringsph::engine::gpu::fracture::{cone_margins, cone_table};
+    use ringsph::engine::gpu::layout::CONE_BAND;
+    use ringsph::physics::fracture::hidden_behind;
+    type V = [f32; 3];
+    fn margins(axis: V, rel: V, dx: f32, fma: bool) -> (f32, f32) {
+        let dot = |a: V, b: V| if fma { a[2].mul_add(b[2], a[1].mul_add(b[1], a[0] * b[0])) } else { a[0] * b[0] + a[1] * b[1] + a[2] * b[2] };
+        let d = dot(axis, axis).sqrt();
+        let a = axis.map(|x| x / d);
+        let s = dot(rel, a);
+        let p: V = std::array::from_fn(|k| if fma { (-a[k]).mul_add(s, rel[k]) } else { rel[k] - a[k] * s });
+        (s - d, dot(p, p).sqrt() - 0.5 * dx * s / d)
+    }
+    let cfg = Config::load(&case_path("bar-5k").unwrap(), &[]).unwrap();
+    let scene = cfg.build_scene();
+    let (n, dx, pairs) = (scene.len(), scene.numerics.dx, &scene.pairs);
+    let table = cone_table(&scene).unwrap();
+    // buffers.rs: X - (bounding-box centre), as f32 hi + f32 lo.
+    let c: [f64; 3] = std::array::from_fn(|a| {
+        let (lo, hi) = scene.x0.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[a]), h.max(x[a])));
+        0.5 * (lo + hi)
+    });
+    let hi: Vec<V> = scene.x0.iter().map(|x| std::array::from_fn(|a| (x[a] - c[a]) as f32)).collect();
+    let lo: Vec<V> = scene.x0.iter().zip(&hi).map(|(x, h)| std::array::from_fn(|a| ((x[a] - c[a]) - h[a] as f64) as f32)).collect();
+    let rel = |a: usize, b: usize| -> V { std::array::from_fn(|k| (hi[b][k] - hi[a][k]) + (lo[b][k] - lo[a][k])) };
+    let v = |i: usize| Vector3::from(scene.x0[i]);
+    let band = (CONE_BAND * dx) as f32;
+    let (mut looked_up, mut worst, mut triples) = (0usize, 0.0f64, 0usize);
+    for i in 0..n {
+        let row = &pairs.neighbours[pairs.range(i)];
+        let entries = &table[n + 1 + table[i] as usize..n + 1 + table[i + 1] as usize];
+        for (fs, &f) in row.iter().enumerate() {
+            for (js, &j) in row.iter().enumerate() {
+                if j == f {
+                    continue;
+                }
+                triples += 1;
+                let want = hidden_behind(v(i), v(f as usize), v(j as usize), dx);
+                let (ms64, mr64) = cone_margins(v(i), v(f as usize), v(j as usize), dx);
+                for fma in [false, true] {
+                    let (ms, mr) = margins(rel(i, f as usize), rel(i, j as usize), dx as f32, fma);
+                    worst = worst.max((ms as f64 - ms64).abs().max((mr as f64 - mr64).abs()) / dx);
+                    if ms <= -band || mr >= band || (ms >= band && mr <= -band) {
+                        assert_eq!(ms > 0.0 && mr <= 0.0, want, "triple ({i}, {f}, {j}) decided clear of the band, wrongly");
+                    } else {
+                        let key = ((fs as u32) << 15) | js as u32;
+                        let e = entries.binary_search_by_key(&key, |e| e >> 1).unwrap_or_else(|_| panic!("triple ({i}, {f}, {j}) not in the table"));
+                        assert_eq!(entries[e] & 1 == 1, want);
+                        looked_up += !fma as usize;
+                    }
+                }
+            }
+        }
+    }
+    let entries = table.len() - n - 1;
+    println!("bar-5k: {triples} triples, {entries} in the cone table, {looked_up} undecided in f32; max |m32 - m64| {worst:.2e} dx (band {CONE_BAND:.0e} dx)");
+    assert!(worst < 0.1 * CONE_BAND);
+    assert!(looked_up > 0);
+}
