@@ -8,7 +8,9 @@ use crate::scene::Pairs;
 /// Is `j` hidden from `i` behind the failed particle `f`? With axis `a = (X_f - X_i)/|X_f - X_i|`,
 /// `s = (X_j - X_i).a` and `rho_j = |X_j - X_i - s a|`, `j` is hidden when `s > |X_f - X_i|` and
 /// `rho_j <= (dx/2) s / |X_f - X_i|`: a cone with apex at `i` and a cross-section of diameter `dx` at `f`
-/// (SPEC §7).
+/// (SPEC §7). On a lattice many triples lie exactly on the cone's surface (`rho_j = (dx/2) s/d`) or beside
+/// `f` (`s = d`); a tolerance of [`CONE_TOLERANCE`] `dx` decides them as the SPEC writes (`<=` hidden, `>` not)
+/// rather than by the rounding of the positions.
 pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f64) -> bool {
     let axis = xf - xi;
     let d = axis.norm();
@@ -18,12 +20,17 @@ pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f
     let a = axis / d;
     let rel = xj - xi;
     let s = rel.dot(&a);
-    if s <= d {
+    let tol = CONE_TOLERANCE * dx;
+    if s <= d + tol {
         return false;
     }
     let rho = (rel - a * s).norm();
-    rho <= 0.5 * dx * s / d
+    rho <= 0.5 * dx * s / d + tol
 }
+
+/// Geometric tolerance of the cone test, in units of `dx` (far below any distance that matters, far above
+/// the rounding of reference positions).
+pub const CONE_TOLERANCE: f64 = 1e-9;
 
 /// The CSR indices of every pair removed when the particles `failed` fail together, decided from the
 /// activity before the removal (`active(k)`), so the result does not depend on the order of the failures.
@@ -105,6 +112,14 @@ mod tests {
         assert!(hidden([2.0, 1.0, 0.0]));
         assert!(hidden([4.0, 0.0, 2.0]));
         assert!(!hidden([1.0, 0.0, 0.0]));
+        // The same on a lattice of a real spacing, whose positions do not round exactly.
+        let dx = 0.125e-3;
+        let p = |a: f64, b: f64, c: f64| Vector3::new((a + 0.5) * dx, (b + 0.5) * dx, (c + 0.5) * dx);
+        for k in 0..50 {
+            let o = k as f64 * 7.0;
+            assert!(hidden_behind(p(o, 3.0, 1.0), p(o + 1.0, 3.0, 1.0), p(o + 2.0, 4.0, 1.0), dx), "on the surface: hidden");
+            assert!(!hidden_behind(p(o, 3.0, 1.0), p(o + 1.0, 3.0, 1.0), p(o + 1.0, 4.0, 1.0), dx), "beside f: visible");
+        }
     }
 
     #[test]
