@@ -134,9 +134,12 @@ pub fn johnson_cook_thermal_factor(mat: &Material, temp: f64) -> f64 {
 /// Strain hardening `A + B ep^n` and its derivative w.r.t. `ep` (SPEC §5).
 pub fn johnson_cook_hardening(mat: &Material, ep: f64) -> (f64, f64) {
     let ep = ep.max(0.0);
-    let hard = mat.jc_a + mat.jc_b * ep.powf(mat.n);
-    // The slope is infinite at ep = 0 for n < 1; a floor keeps Newton finite (it is only a search direction).
-    let slope = mat.jc_b * mat.n * ep.max(1e-9).powf(mat.n - 1.0);
+    let pow_n = ep.powf(mat.n);
+    let hard = mat.jc_a + mat.jc_b * pow_n;
+    // The slope B n ep^(n-1) is infinite at ep = 0 for n < 1; a floor keeps Newton finite (it is only a
+    // search direction). Above the floor it reuses ep^n: one power per Newton iteration, not two.
+    const FLOOR: f64 = 1e-9;
+    let slope = if ep > FLOOR { mat.jc_b * mat.n * pow_n / ep } else { mat.jc_b * mat.n * FLOOR.powf(mat.n - 1.0) };
     (hard, slope)
 }
 
