@@ -145,17 +145,19 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     }
     series.finish().map_err(io)?;
     let wall = started.elapsed().as_secs_f64();
+    let (steps, time) = (state.step, state.time);
+    drop(state);
     let summary = Summary {
         case: cfg.case.clone(),
         engine: engine.name().to_string(),
         adapter: engine.adapter(),
         particles: scene.len(),
         pairs: scene.pairs.len(),
-        steps: state.step,
+        steps,
         dt_s: dt,
-        end_time_s: state.time,
+        end_time_s: time,
         wall_s: wall,
-        particle_steps_per_s: scene.len() as f64 * state.step as f64 / wall.max(1e-9),
+        particle_steps_per_s: scene.len() as f64 * steps as f64 / wall.max(1e-9),
         energy_residual: ledger.max_residual,
         status: status.to_string(),
         message,

@@ -156,7 +156,15 @@ impl Engine for GpuEngine {
     }
 
     fn snapshot(&mut self) -> State {
-        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt)
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, true)
+    }
+
+    fn observe(&mut self) -> State {
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false)
+    }
+
+    fn kernel_fallbacks(&mut self) -> usize {
+        transfer::count_fallbacks(&self.gpu, &self.buffers, self.scene.len())
     }
 
     fn set_dt(&mut self, dt: f64) {

@@ -94,8 +94,9 @@ pub fn upload_initial(gpu: &Gpu, b: &Buffers, scene: &Scene) {
     up.flush();
 }
 
-/// Reads the whole state back (`step`, `time`, `dt` are the engine's).
-pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64) -> State {
+/// Reads the whole state back (`step`, `time`, `dt` are the engine's); the kernels only `with_kernel`
+/// (else `kernel` is left empty, as `Engine::observe` allows).
+pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, with_kernel: bool) -> State {
     let n = scene.len();
     let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
     let mut st = State {
@@ -118,10 +119,11 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         wext: vec![0.0; n],
         failed: vec![false; n],
         active: vec![0; scene.pairs.len().div_ceil(32)],
-        kernel: vec![
-            KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false };
-            n
-        ],
+        kernel: if with_kernel {
+            vec![KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false }; n]
+        } else {
+            Vec::new()
+        },
     };
     let xyz = |x: V4| [x[0] as f64, x[1] as f64, x[2] as f64];
     rb.items(gpu, &b.disp, n, |i, x: V4| st.u[i] = xyz(x));
@@ -163,6 +165,9 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
     rb.items(gpu, &b.flags, n, |i, x: u32| st.failed[i] = x & FLAG_FAILED != 0);
     let words = st.active.len();
     rb.items(gpu, &b.active, words, |k, x: u32| st.active[k] = x);
+    if !with_kernel {
+        return st;
+    }
     rb.items(gpu, &b.kern, KERN_ROWS * n, |e, x: V4| {
         let (i, r) = (e / KERN_ROWS, e % KERN_ROWS);
         let k = &mut st.kernel[i];
@@ -177,4 +182,16 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         }
     });
     st
+}
+
+/// How many particles' kernels fell back to `shepard` (the flag in each particle's last kernel row).
+pub fn count_fallbacks(gpu: &Gpu, b: &Buffers, n: usize) -> usize {
+    let rb = Readback::new(gpu, (n * KERN_ROWS * 16) as u64);
+    let mut count = 0;
+    rb.items(gpu, &b.kern, KERN_ROWS * n, |e, x: V4| {
+        if e % KERN_ROWS == KERN_ROWS - 1 && x[1] != 0.0 {
+            count += 1;
+        }
+    });
+    count
 }
