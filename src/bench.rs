@@ -22,7 +22,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64) -> Result<String, 
     let scene = Arc::new(cfg.build_scene());
     let setup = t0.elapsed().as_secs_f64();
     let mut engine = make_engine(kind, scene.clone(), false);
-    let st = engine.snapshot();
+    let st = engine.observe();
     let v_max = st.v.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
     engine.set_dt(scene.stable_dt(v_max, 1.0));
     drop(st);
