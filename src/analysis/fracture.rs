@@ -3,13 +3,16 @@
 use crate::engine::State;
 use crate::scene::{Scene, SceneKind};
 
+/// A particle's (or plane's) index to a coordinate.
+type Map<'a> = Box<dyn Fn(usize) -> f64 + 'a>;
+
 /// The sections that no active pair crosses (bar: their `x` [m]; ring: their angle [rad]).
 /// Bar: the planes `x = k dx` between particle slabs, `k = 1 .. nx-1`. Ring: `M = int(2 pi R / dx)` planes
 /// at angles `(k + 1/2) 2 pi / M`; a pair covers the planes on the shorter arc between its particles.
 pub fn cut_sections(scene: &Scene, st: &State) -> Vec<f64> {
     let dx = scene.numerics.dx;
     // Plane k sits at coordinate k of `coord`, which maps it back to metres or radians by `place`.
-    let (m, periodic, coord, place): (usize, bool, Box<dyn Fn(usize) -> f64>, Box<dyn Fn(usize) -> f64>) = match scene.kind {
+    let (m, periodic, coord, place): (usize, bool, Map, Map) = match scene.kind {
         SceneKind::Bar { length } => {
             let nx = (length / dx + 1e-6).floor() as usize;
             (nx, false, Box::new(move |i| scene.x0[i][0] / dx), Box::new(move |k| k as f64 * dx))

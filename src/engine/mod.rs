@@ -83,7 +83,7 @@ impl State {
         let eye = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
         let npairs = scene.pairs.len();
         let mut active = vec![u32::MAX; npairs.div_ceil(32)];
-        if npairs % 32 != 0 {
+        if !npairs.is_multiple_of(32) {
             *active.last_mut().unwrap() = (1u32 << (npairs % 32)) - 1;
         }
         State {
