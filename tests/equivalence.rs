@@ -5,7 +5,11 @@
 //! Without an adapter every test prints `skipped: no GPU adapter` and passes. The fracture topology (SPEC §7)
 //! beyond the Fracture row of the pass comparison is in tests/equivalence_fracture.rs.
 
+mod common;
+
 use std::sync::Arc;
+
+use common::{gpu_engine, rel_diff};
 
 use nalgebra::Matrix3;
 use rand::{Rng, SeedableRng};
@@ -41,21 +45,6 @@ fn bar_scene(mode: KernelMode, hourglass: f64) -> Arc<Scene> {
         end_time: 1e-6,
     };
     Arc::new(build(&spec, &set))
-}
-
-/// `None` (after printing why) when there is no adapter.
-fn gpu_engine(scene: &Arc<Scene>) -> Option<GpuEngine> {
-    match GpuEngine::new(scene.clone()) {
-        Ok(g) => {
-            println!("adapter: {}", g.adapter());
-            Some(g)
-        }
-        Err(e) if e.starts_with("no GPU adapter") => {
-            println!("skipped: {e}");
-            None
-        }
-        Err(e) => panic!("gpu engine: {e}"),
-    }
 }
 
 /// A random symmetric deviator with von Mises equivalent `s_eq`.
@@ -147,22 +136,6 @@ fn shared_state(scene: &Arc<Scene>) -> State {
     shared
 }
 
-fn rel<const K: usize>(gpu: &[[f64; K]], cpu: &[[f64; K]]) -> f64 {
-    let mut num = 0.0f64;
-    let mut den = 0.0f64;
-    for (a, b) in gpu.iter().zip(cpu) {
-        for k in 0..K {
-            num = num.max((a[k] - b[k]).abs());
-            den = den.max(b[k].abs());
-        }
-    }
-    if den == 0.0 {
-        num
-    } else {
-        num / den
-    }
-}
-
 fn scalar(v: &[f64]) -> Vec<[f64; 1]> {
     v.iter().map(|&x| [x]).collect()
 }
@@ -236,35 +209,35 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
     let l = |s: &State| s.kernel.iter().map(|k| std::array::from_fn::<f64, 9, _>(|q| k.l[(q / 3, q % 3)])).collect::<Vec<_>>();
     let cv = |s: &State| s.kernel.iter().map(|k| [k.c.x, k.c.y, k.c.z]).collect::<Vec<_>>();
     let inv_s = |s: &State| s.kernel.iter().map(|k| [k.inv_s]).collect::<Vec<_>>();
-    r.check("kernel: L", rel(&l(&g), &l(&c)), TOL_KERNEL);
-    r.check("kernel: c", rel(&cv(&g), &cv(&c)), TOL_KERNEL);
-    r.check("kernel: 1/S", rel(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
+    r.check("kernel: L", rel_diff(&l(&g), &l(&c)), TOL_KERNEL);
+    r.check("kernel: c", rel_diff(&cv(&g), &cv(&c)), TOL_KERNEL);
+    r.check("kernel: 1/S", rel_diff(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
     let fb_diff = g.kernel.iter().zip(&c.kernel).filter(|(a, b)| a.fallback != b.fallback).count();
     r.check("kernel: fallback flags differing", fb_diff as f64, 0.0);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Deformation);
-    r.check("deformation: F", rel(&g.f, &c.f), TOL);
-    r.check("deformation: H = F - I", rel(&h_of(&g.f), &h_of(&c.f)), TOL);
-    r.check("deformation: Fdot", rel(&g.fdot, &c.fdot), TOL);
+    r.check("deformation: F", rel_diff(&g.f, &c.f), TOL);
+    r.check("deformation: H = F - I", rel_diff(&h_of(&g.f), &h_of(&c.f)), TOL);
+    r.check("deformation: Fdot", rel_diff(&g.fdot, &c.fdot), TOL);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Stress);
     let trise = |s: &State| s.temp.iter().zip(&scene.material).map(|(t, &m)| [t - scene.materials[m as usize].t_room]).collect::<Vec<_>>();
-    r.check("stress: s", rel(&g.s, &c.s), TOL);
-    r.check("stress: p", rel(&scalar(&g.p), &scalar(&c.p)), TOL);
-    r.check("stress: ep", rel(&scalar(&g.ep), &scalar(&c.ep)), TOL);
-    r.check("stress: D", rel(&scalar(&g.d), &scalar(&c.d)), TOL);
-    r.check("stress: T - Tr", rel(&trise(&g), &trise(&c)), TOL);
-    r.check("stress: e", rel(&scalar(&g.e), &scalar(&c.e)), TOL);
-    r.check("stress: wp", rel(&scalar(&g.wp), &scalar(&c.wp)), TOL);
-    r.check("stress: epdot", rel(&scalar(&g.epdot), &scalar(&c.epdot)), TOL);
+    r.check("stress: s", rel_diff(&g.s, &c.s), TOL);
+    r.check("stress: p", rel_diff(&scalar(&g.p), &scalar(&c.p)), TOL);
+    r.check("stress: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), TOL);
+    r.check("stress: D", rel_diff(&scalar(&g.d), &scalar(&c.d)), TOL);
+    r.check("stress: T - Tr", rel_diff(&trise(&g), &trise(&c)), TOL);
+    r.check("stress: e", rel_diff(&scalar(&g.e), &scalar(&c.e)), TOL);
+    r.check("stress: wp", rel_diff(&scalar(&g.wp), &scalar(&c.wp)), TOL);
+    r.check("stress: epdot", rel_diff(&scalar(&g.epdot), &scalar(&c.epdot)), TOL);
     let failed_diff = g.failed.iter().zip(&c.failed).filter(|(a, b)| a != b).count();
     let newly = c.failed.iter().zip(&st.failed).filter(|(a, b)| **a && !**b).count();
     r.check(&format!("stress: failed flags differing ({newly} new)"), failed_diff as f64, 0.0);
     assert!(newly > 0, "the shared state should make some particles fail");
-    r.info("stress: dep", rel(&change1(&g.ep, &st.ep), &change1(&c.ep, &st.ep)));
-    r.info("stress: dD", rel(&change1(&g.d, &st.d), &change1(&c.d, &st.d)));
-    r.info("stress: de", rel(&change1(&g.e, &st.e), &change1(&c.e, &st.e)));
-    r.info("stress: dT", rel(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
+    r.info("stress: dep", rel_diff(&change1(&g.ep, &st.ep), &change1(&c.ep, &st.ep)));
+    r.info("stress: dD", rel_diff(&change1(&g.d, &st.d), &change1(&c.d, &st.d)));
+    r.info("stress: de", rel_diff(&change1(&g.e, &st.e), &change1(&c.e, &st.e)));
+    r.info("stress: dT", rel_diff(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
 
     // Fracture after that stress pass (SPEC §7): the loaded failures and the stress pass's own.
     gpu.run_pass(Pass::Fracture);
@@ -274,9 +247,9 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
     let differing: u32 = g.active.iter().zip(&c.active).map(|(a, b)| (a ^ b).count_ones()).sum();
     r.check(&format!("fracture: pairs differing ({removed} removed)"), differing as f64, 0.0);
     assert!(removed > 0, "the fracture pass should remove pairs");
-    r.check("fracture: kernel L", rel(&l(&g), &l(&c)), TOL_KERNEL);
-    r.check("fracture: kernel c", rel(&cv(&g), &cv(&c)), TOL_KERNEL);
-    r.check("fracture: kernel 1/S", rel(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
+    r.check("fracture: kernel L", rel_diff(&l(&g), &l(&c)), TOL_KERNEL);
+    r.check("fracture: kernel c", rel_diff(&cv(&g), &cv(&c)), TOL_KERNEL);
+    r.check("fracture: kernel 1/S", rel_diff(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Force);
     if hourglass > 0.0 {
@@ -285,18 +258,18 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
         let mut cpu0 = CpuEngine::new(Arc::new(plain));
         cpu0.load(&st);
         cpu0.run_pass(Pass::Force);
-        let share = rel(&change(&c.acc, &cpu0.snapshot().acc), &c.acc);
+        let share = rel_diff(&change(&c.acc, &cpu0.snapshot().acc), &c.acc);
         println!("  (hourglass share of the cpu acceleration: {share:.3e})");
         assert!(share > 1e-2, "the hourglass test should exercise a visible hourglass force");
     }
-    r.check("force: acc", rel(&g.acc, &c.acc), TOL);
-    r.check("force: v", rel(&g.v, &c.v), TOL);
-    r.check("force: wext", rel(&scalar(&g.wext), &scalar(&c.wext)), TOL);
-    r.info("force: dv", rel(&change(&g.v, &st.v), &change(&c.v, &st.v)));
+    r.check("force: acc", rel_diff(&g.acc, &c.acc), TOL);
+    r.check("force: v", rel_diff(&g.v, &c.v), TOL);
+    r.check("force: wext", rel_diff(&scalar(&g.wext), &scalar(&c.wext)), TOL);
+    r.info("force: dv", rel_diff(&change(&g.v, &st.v), &change(&c.v, &st.v)));
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Position);
-    r.check("position: u", rel(&g.u, &c.u), TOL);
-    r.info("position: du", rel(&change(&g.u, &st.u), &change(&c.u, &st.u)));
+    r.check("position: u", rel_diff(&g.u, &c.u), TOL);
+    r.info("position: du", rel_diff(&change(&g.u, &st.u), &change(&c.u, &st.u)));
     r.finish();
 }
 
@@ -325,10 +298,10 @@ fn load_snapshot_round_trip() {
     gpu.load(&st);
     let back = gpu.snapshot();
     let mut r = Report::new();
-    r.check("round trip: u", rel(&back.u, &st.u), 1e-7);
-    r.check("round trip: H", rel(&h_of(&back.f), &h_of(&st.f)), 1e-7);
-    r.check("round trip: s", rel(&back.s, &st.s), 1e-7);
-    r.check("round trip: T", rel(&scalar(&back.temp), &scalar(&st.temp)), 1e-7);
+    r.check("round trip: u", rel_diff(&back.u, &st.u), 1e-7);
+    r.check("round trip: H", rel_diff(&h_of(&back.f), &h_of(&st.f)), 1e-7);
+    r.check("round trip: s", rel_diff(&back.s, &st.s), 1e-7);
+    r.check("round trip: T", rel_diff(&scalar(&back.temp), &scalar(&st.temp)), 1e-7);
     r.check("round trip: failed differing", back.failed.iter().zip(&st.failed).filter(|(a, b)| a != b).count() as f64, 0.0);
     assert_eq!(back.active, st.active);
     assert_eq!(back.step, st.step);
@@ -354,14 +327,14 @@ fn steps_match() {
         let max_ep = c.ep.iter().cloned().fold(0.0, f64::max);
         println!("mode {} after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
         let mut r = Report::new();
-        r.check("steps: u", rel(&g.u, &c.u), 1e-3);
-        r.check("steps: v", rel(&g.v, &c.v), 1e-3);
-        r.check("steps: H", rel(&h_of(&g.f), &h_of(&c.f)), 1e-3);
-        r.check("steps: s", rel(&g.s, &c.s), 1e-3);
-        r.check("steps: p", rel(&scalar(&g.p), &scalar(&c.p)), 1e-3);
-        r.check("steps: wext", rel(&scalar(&g.wext), &scalar(&c.wext)), 1e-3);
+        r.check("steps: u", rel_diff(&g.u, &c.u), 1e-3);
+        r.check("steps: v", rel_diff(&g.v, &c.v), 1e-3);
+        r.check("steps: H", rel_diff(&h_of(&g.f), &h_of(&c.f)), 1e-3);
+        r.check("steps: s", rel_diff(&g.s, &c.s), 1e-3);
+        r.check("steps: p", rel_diff(&scalar(&g.p), &scalar(&c.p)), 1e-3);
+        r.check("steps: wext", rel_diff(&scalar(&g.wext), &scalar(&c.wext)), 1e-3);
         if max_ep > 0.0 {
-            r.check("steps: ep", rel(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
+            r.check("steps: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
         }
         r.finish();
     }
@@ -439,7 +412,7 @@ fn bar_5k_series_match_after_200_steps() {
         let figure = if name == "energy_residual" {
             g.iter().zip(&c).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0, f64::max)
         } else {
-            rel(&g, &c)
+            rel_diff(&g, &c)
         };
         r.check(&format!("series: {name}"), figure, 1e-3);
     }
@@ -463,9 +436,9 @@ fn new_engine_starts_from_the_initial_state() {
     assert!(g.p.iter().chain(&g.ep).chain(&g.e).chain(&g.wp).chain(&g.epdot).chain(&g.wext).all(|&x| x == 0.0));
     assert_eq!(g.temp, want.temp);
     let mut r = Report::new();
-    r.check("initial: v", rel(&g.v, &want.v), 1e-7);
-    r.check("initial: D", rel(&scalar(&g.d), &scalar(&want.d)), 1e-7);
+    r.check("initial: v", rel_diff(&g.v, &want.v), 1e-7);
+    r.check("initial: D", rel_diff(&scalar(&g.d), &scalar(&want.d)), 1e-7);
     let l = |s: &State| s.kernel.iter().map(|k| std::array::from_fn::<f64, 9, _>(|q| k.l[(q / 3, q % 3)])).collect::<Vec<_>>();
-    r.check("initial: kernel L", rel(&l(&g), &l(&c)), TOL_KERNEL);
+    r.check("initial: kernel L", rel_diff(&l(&g), &l(&c)), TOL_KERNEL);
     r.finish();
 }

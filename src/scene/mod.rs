@@ -105,6 +105,22 @@ impl Scene {
     }
 }
 
+/// The axis-aligned bounding box `(lo, hi)` of a set of points (`None` for none).
+pub fn bounds(x: &[[f64; 3]]) -> Option<([f64; 3], [f64; 3])> {
+    if x.is_empty() {
+        return None;
+    }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in x {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    Some((lo, hi))
+}
+
 /// What every scene takes from the config besides its geometry.
 #[derive(Clone, Debug)]
 pub struct Settings {

@@ -36,14 +36,7 @@ pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
     if n == 0 {
         return Pairs { offsets: vec![0], neighbours: vec![] };
     }
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in x {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
+    let (lo, hi) = super::bounds(x).expect("non-empty");
     let dims: [usize; 3] = std::array::from_fn(|a| (((hi[a] - lo[a]) / radius).floor() as usize + 1).max(1));
     let cell_of = |p: &[f64; 3]| -> [usize; 3] {
         std::array::from_fn(|a| (((p[a] - lo[a]) / radius) as usize).min(dims[a] - 1))

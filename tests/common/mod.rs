@@ -45,14 +45,7 @@ pub fn rel_diff<const K: usize>(a: &[[f64; K]], b: &[[f64; K]]) -> f64 {
 pub fn interior(scene: &Scene, i: usize, layers: f64) -> bool {
     let dx = scene.numerics.dx;
     let x = scene.x0[i];
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in &scene.x0 {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
+    let (lo, hi) = ringsph::scene::bounds(&scene.x0).unwrap();
     (0..3).all(|a| x[a] - lo[a] >= layers * dx - 1e-12 && hi[a] - x[a] >= layers * dx - 1e-12)
 }
 

@@ -163,18 +163,10 @@ impl Buffers {
 }
 
 fn bbox_centre(x: &[[f64; 3]]) -> [f64; 3] {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in x {
-        for a in 0..3 {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
+    match crate::scene::bounds(x) {
+        Some((lo, hi)) => std::array::from_fn(|a| 0.5 * (lo[a] + hi[a])),
+        None => [0.0; 3],
     }
-    if x.is_empty() {
-        return [0.0; 3];
-    }
-    std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]))
 }
 
 /// Chunked uploads through `Queue::write_buffer`, flushing the queue every `FLUSH` bytes.
