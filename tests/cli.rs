@@ -106,3 +106,49 @@ fn a_diverging_run_stops_and_says_where() {
     assert!(out_dir.join("series.csv").exists());
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+#[test]
+fn gpu_falls_back_to_cpu_with_a_notice_when_no_adapter_exists() {
+    // No Metal adapter exists on Linux: the gpu engine finds none.
+    let out_dir = scratch("fallback");
+    let out = cli()
+        .env("WGPU_BACKEND", "metal")
+        .args(["--case", "bar-5k", "--steps", "2", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("notice: gpu engine unavailable"), "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["engine"], "cpu");
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
+
+#[test]
+fn ctrl_c_ends_a_run_as_interrupted_with_complete_outputs() {
+    let out_dir = scratch("interrupt");
+    let mut child = cli()
+        .args(["--case", "bar-45k", "--engine", "cpu", "--quiet", "--set", "output.interval=\"0.01 us\"", "--out"])
+        .arg(&out_dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the run is stepping (its series has begun), then interrupt it.
+    let partial = out_dir.join(".series.csv.partial");
+    let t0 = std::time::Instant::now();
+    while !partial.exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success());
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "interrupted");
+    assert!(summary["message"].as_str().unwrap().starts_with("interrupted at step"));
+    assert!(std::fs::read_to_string(out_dir.join("series.csv")).unwrap().lines().count() >= 2);
+    assert!(!partial.exists());
+    let _ = std::fs::remove_dir_all(&out_dir);
+}
