@@ -368,52 +368,23 @@ fn corrected_kernel_reproduces_identity() {
 }
 
 /// Reads series.csv into (header, rows).
-fn read_series(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(dir.join("series.csv")).expect("series.csv");
-    let mut lines = text.lines();
-    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
-    let rows = lines.map(|l| l.split(',').map(|c| c.parse().expect("number")).collect()).collect();
-    (header, rows)
-}
-
 /// The shipped `bar-5k` case, 200 steps through the runner on both engines: every series column within
 /// 1e-3 relative (`max_rows |gpu - cpu| / max_rows |cpu|`); `energy_residual`, itself a ratio, within 1e-3
 /// absolute.
 #[test]
 fn bar_5k_series_match_after_200_steps() {
-    use ringsph::config::{case_path, Config};
     use ringsph::engine::EngineKind;
-    use ringsph::run::{run, RunOptions};
-    let cfg = Config::load(&case_path("bar-5k").unwrap(), &[]).unwrap();
-    let scene = Arc::new(cfg.build_scene());
-    if gpu_engine(&scene).is_none() {
+    let cfg = ringsph::config::Config::load(&ringsph::config::case_path("bar-5k").unwrap(), &[]).unwrap();
+    if gpu_engine(&Arc::new(cfg.build_scene())).is_none() {
         return;
     }
-    let base = std::env::temp_dir().join(format!("ringsph-equivalence-{}", std::process::id()));
-    let mut series = Vec::new();
-    for (engine, name) in [(EngineKind::Cpu, "cpu"), (EngineKind::Gpu, "gpu")] {
-        let out = base.join(name);
-        let summary = run(&cfg, &RunOptions { engine, out: out.clone(), steps: Some(200), quiet: true }).unwrap();
-        assert_eq!(summary.engine, name);
-        assert_eq!(summary.steps, 200);
-        println!("{name}: {} particles, {:.2} s wall", summary.particles, summary.wall_s);
-        series.push(read_series(&out));
-    }
-    let _ = std::fs::remove_dir_all(&base);
-    let (gh, grows) = &series[1];
-    let (ch, crows) = &series[0];
-    assert_eq!(gh, ch);
-    assert_eq!(grows.len(), crows.len());
-    println!("bar-5k, 200 steps, {} rows:", crows.len());
+    let cpu = common::run_case("bar-5k", &[], EngineKind::Cpu, Some(200), "eq200-cpu");
+    let gpu = common::run_case("bar-5k", &[], EngineKind::Gpu, Some(200), "eq200-gpu");
+    assert_eq!((cpu.summary.engine.as_str(), gpu.summary.engine.as_str()), ("cpu", "gpu"));
+    assert_eq!((cpu.summary.steps, gpu.summary.steps), (200, 200));
+    println!("bar-5k, 200 steps, {} rows:", cpu.rows.len());
     let mut r = Report::new();
-    for (col, name) in ch.iter().enumerate() {
-        let g: Vec<[f64; 1]> = grows.iter().map(|row| [row[col]]).collect();
-        let c: Vec<[f64; 1]> = crows.iter().map(|row| [row[col]]).collect();
-        let figure = if name == "energy_residual" {
-            g.iter().zip(&c).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0, f64::max)
-        } else {
-            rel_diff(&g, &c)
-        };
+    for (name, figure) in common::series_differences(&gpu, &cpu) {
         r.check(&format!("series: {name}"), figure, 1e-3);
     }
     r.finish();

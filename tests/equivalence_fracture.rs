@@ -292,3 +292,29 @@ fn cone_table_covers_what_f32_cannot_decide() {
     assert!(worst < 0.1 * CONE_BAND);
     assert!(looked_up > 0);
 }
+
+/// The shipped bar-5k (model6) to just after it breaks, through the runner on both engines: the same
+/// failures row by row, the same first fracture (time and place) and fragments, and every other series
+/// column within 1e-3 (measured: <= 1e-5, end force 3.5e-4 on lavapipe). About a minute on lavapipe.
+#[test]
+fn bar_5k_breaks_alike_on_both_engines() {
+    use ringsph::engine::EngineKind;
+    let cfg = ringsph::config::Config::load(&ringsph::config::case_path("bar-5k").unwrap(), &[]).unwrap();
+    if gpu_engine(&Arc::new(cfg.build_scene())).is_none() {
+        return;
+    }
+    let sets = ["time.end=\"12 us\""];
+    let cpu = common::run_case("bar-5k", &sets, EngineKind::Cpu, None, "break-cpu");
+    let gpu = common::run_case("bar-5k", &sets, EngineKind::Gpu, None, "break-gpu");
+    let (c, g) = (&cpu.summary, &gpu.summary);
+    println!("cpu: first fracture {:?} at {:?}, {} failed; gpu: {:?} at {:?}, {} failed", c.first_fracture_time_s, c.first_fracture_at, c.failed_particles, g.first_fracture_time_s, g.first_fracture_at, g.failed_particles);
+    assert!(c.first_fracture_time_s.is_some(), "the bar breaks within the run");
+    assert_eq!(c.first_fracture_time_s, g.first_fracture_time_s);
+    assert_eq!(c.first_fracture_at, g.first_fracture_at);
+    assert_eq!((c.fragments, c.failed_particles), (g.fragments, g.failed_particles));
+    assert_eq!(cpu.column("failed_particles"), gpu.column("failed_particles"), "the same failures, row by row");
+    for (name, figure) in common::series_differences(&gpu, &cpu) {
+        println!("  series {name}: {figure:.2e}");
+        assert!(figure <= 1e-3, "{name}: {figure}");
+    }
+}

@@ -97,3 +97,53 @@ pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine>
         Err(e) => panic!("gpu engine: {e}"),
     }
 }
+
+/// What a run through the runner leaves: its summary and its series.
+pub struct RunOutput {
+    pub summary: ringsph::output::Summary,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl RunOutput {
+    pub fn column(&self, name: &str) -> Vec<f64> {
+        let k = self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+}
+
+/// Runs a shipped case with overrides on one engine into a scratch directory (removed afterwards).
+pub fn run_case(case: &str, sets: &[&str], engine: ringsph::engine::EngineKind, steps: Option<u64>, tag: &str) -> RunOutput {
+    use ringsph::config::{case_path, Config};
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let cfg = Config::load(&case_path(case).unwrap(), &sets).unwrap();
+    let out = std::env::temp_dir().join(format!("ringsph-test-{}-{case}-{tag}", std::process::id()));
+    let opts = ringsph::run::RunOptions { engine, out: out.clone(), steps, quiet: true };
+    let summary = ringsph::run::run(&cfg, &opts).unwrap();
+    let text = std::fs::read_to_string(out.join("series.csv")).expect("series.csv");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header").split(',').map(str::to_string).collect();
+    let rows = lines.map(|l| l.split(',').map(|c| c.parse().expect("number")).collect()).collect();
+    let _ = std::fs::remove_dir_all(&out);
+    RunOutput { summary, header, rows }
+}
+
+/// Per series column: `max_rows |a - b| / max_rows |b|`; `energy_residual`, itself a ratio, absolute.
+pub fn series_differences(a: &RunOutput, b: &RunOutput) -> Vec<(String, f64)> {
+    assert_eq!(a.header, b.header);
+    assert_eq!(a.rows.len(), b.rows.len());
+    a.header
+        .iter()
+        .map(|name| {
+            let (x, y) = (a.column(name), b.column(name));
+            let figure = if name == "energy_residual" {
+                x.iter().zip(&y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+            } else {
+                let xs: Vec<[f64; 1]> = x.iter().map(|&v| [v]).collect();
+                let ys: Vec<[f64; 1]> = y.iter().map(|&v| [v]).collect();
+                rel_diff(&xs, &ys)
+            };
+            (name.clone(), figure)
+        })
+        .collect()
+}
