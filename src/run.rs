@@ -89,7 +89,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let (v_max, j_max) = speed_and_dilatation(&state);
     let mut dt = scene.stable_dt(v_max, j_max);
     engine.set_dt(dt);
-    let total_steps = opts.steps.unwrap_or_else(|| (cfg.end_time / dt).ceil() as u64);
+    // Steps left: a fixed count with --steps, else up to the end time at the current dt (which may change).
+    let steps_left = |done: u64, time: f64, dt: f64| match opts.steps {
+        Some(total) => total - done,
+        None => ((cfg.end_time - time) / dt - 1e-9).ceil().max(0.0) as u64,
+    };
     let every = ((cfg.output_interval / dt).round() as u64).max(1);
     let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
 
@@ -105,8 +109,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let mut done = 0u64;
     let mut last_dt_update = 0u64;
     let mut last_print = Instant::now();
-    while done < total_steps {
-        let n = chunk.min(total_steps - done);
+    loop {
+        let left = steps_left(done, state.time, dt);
+        if left == 0 {
+            break;
+        }
+        let n = chunk.min(left);
         engine.advance(n)?;
         done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
@@ -130,11 +138,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         if !opts.quiet && last_print.elapsed().as_secs_f64() > 5.0 {
             last_print = Instant::now();
             let el = started.elapsed().as_secs_f64();
+            let left = steps_left(done, state.time, dt);
             eprintln!(
-                "  step {done}/{total_steps}  t = {:.3} us  {:.0}%  elapsed {el:.0} s, about {:.0} s left",
+                "  step {done} of ~{}  t = {:.3} us  {:.0}%  elapsed {el:.0} s, about {:.0} s left",
+                done + left,
                 state.time * 1e6,
-                100.0 * done as f64 / total_steps as f64,
-                el * (total_steps - done) as f64 / done as f64
+                100.0 * done as f64 / (done + left) as f64,
+                el * left as f64 / done as f64
             );
         }
         if flag.load(Ordering::SeqCst) {
