@@ -22,21 +22,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let i = touch_list[1u + t];
-    // The kernel pass of kernel.wgsl for particle i (CpuEngine::kernel_of).
-    let xi = pos0[i];
-    var acc = kernel_sums_self(xi.w, params.w_norm);
-    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
-        if (!bit_set(active_bits[k >> 5u], k)) {
-            continue;
-        }
-        let xj = pos0[nbr[k]];
-        acc = kernel_sums_add(acc, xi.xyz - xj.xyz, xj.w, params.inv_h, params.w_norm);
-    }
-    let kr = kernel_rows(acc, params.kernel_mode);
-    kern[4u * i] = kr[0];
-    kern[4u * i + 1u] = kr[1];
-    kern[4u * i + 2u] = kr[2];
-    kern[4u * i + 3u] = kr[3];
+    // The kernel pass for particle i (kernel_of.wgsl; CpuEngine::kernel_of).
+    let kr = kernel_of(i);
     // Q = P L, q = P c with the new kernel (stress.wgsl's store_q; CpuEngine::stress_products).
     var q = array<vec4f, 3>(vec4f(0.0), vec4f(0.0), vec4f(0.0));
     let h = mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);

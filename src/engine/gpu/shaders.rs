@@ -1,7 +1,12 @@
-//! The WGSL sources: `shaders/common.wgsl` prepended to each pass file.
+//! The WGSL sources: `shaders/common.wgsl` prepended to each pass file, and shared fragments appended to
+//! the passes that declare what they use.
 
 /// Layouts and pure functions shared by every pass.
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
+
+/// Fragments appended to some passes: source, the pass files that take it.
+const FRAGMENTS: [(&str, &[&str]); 1] =
+    [(include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"])];
 
 /// Each pass shader: file name, body, entry points.
 pub const PASSES: [(&str, &str, &[&str]); 7] = [
@@ -14,10 +19,17 @@ pub const PASSES: [(&str, &str, &[&str]); 7] = [
     ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),
 ];
 
-/// The full source of a pass shader (`common.wgsl` first).
+/// The full source of a pass shader (`common.wgsl` first, then the pass, then its fragments).
 pub fn source(file: &str) -> String {
     let body = PASSES.iter().find(|p| p.0 == file).map(|p| p.1).unwrap_or_else(|| panic!("no shader {file}"));
-    format!("{COMMON}\n{body}")
+    let mut src = format!("{COMMON}\n{body}");
+    for (fragment, users) in FRAGMENTS {
+        if users.contains(&file) {
+            src.push('\n');
+            src.push_str(fragment);
+        }
+    }
+    src
 }
 
 /// Compiles every shader and builds a pipeline for each entry point (layouts derived from the shader),
