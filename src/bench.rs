@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::config::Config;
 use crate::engine::{EngineKind, Pass, STEP_PASSES};
-use crate::run::make_engine;
+use crate::run::{make_engine, speed_and_dilatation};
 
 /// Peak resident set size of this process [bytes] (Linux `VmHWM`), if known.
 pub fn peak_rss() -> Option<u64> {
@@ -23,8 +23,8 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64) -> Result<String, 
     let setup = t0.elapsed().as_secs_f64();
     let mut engine = make_engine(kind, scene.clone(), false);
     let st = engine.observe();
-    let v_max = st.v.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
-    engine.set_dt(scene.stable_dt(v_max, 1.0));
+    let (v_max, j_max) = speed_and_dilatation(&st);
+    engine.set_dt(scene.stable_dt(v_max, j_max));
     drop(st);
     engine.advance(2)?; // warm-up (pipelines, caches)
     engine.finish();

@@ -52,7 +52,7 @@ pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Box<dyn 
 }
 
 /// Largest particle speed and largest `J` of a state (for the CFL step).
-fn speed_and_dilatation(st: &State) -> (f64, f64) {
+pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
     let v = st.v.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
     let j = st
         .f

@@ -4,7 +4,7 @@ mod common;
 
 use common::scripted_failure;
 use ringsph::engine::cpu::CpuEngine;
-use ringsph::engine::{Engine, Pass, State};
+use ringsph::engine::{Engine, Pass};
 use ringsph::physics::damage::{initial_damage, DamageParams};
 
 #[test]
@@ -21,16 +21,6 @@ fn weibull_initial_damage_is_seeded_with_the_specs_moments() {
         assert!((mean / 0.0024 - 1.0).abs() < 0.05 && (sd / 0.00397 - 1.0).abs() < 0.05);
         assert!(d.iter().all(|&x| (0.0..=0.99 * 0.5).contains(&x)));
     }
-}
-
-fn momentum(scene: &ringsph::scene::Scene, st: &State) -> [f64; 3] {
-    let mut p = [0.0; 3];
-    for i in 0..scene.len() {
-        for a in 0..3 {
-            p[a] += scene.mass[i] * st.v[i][a];
-        }
-    }
-    p
 }
 
 #[test]
@@ -61,7 +51,7 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
     let (scene, st, mid) = scripted_failure(2);
     let mut eng = CpuEngine::new(scene.clone());
     eng.load(&st);
-    let p0 = momentum(&scene, &st);
+    let p0 = common::momentum(&scene, &st);
     let scale: f64 = (0..scene.len()).map(|i| scene.mass[i] * st.v[i].iter().map(|v| v * v).sum::<f64>().sqrt()).sum();
     eng.run_pass(Pass::Fracture);
     let pruned = eng.snapshot();
@@ -89,7 +79,7 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
     assert_eq!(ringsph::analysis::fracture::fragments(&scene, &pruned, 0.01), 2);
     eng.advance(200).unwrap();
     let st = eng.snapshot();
-    let p1 = momentum(&scene, &st);
+    let p1 = common::momentum(&scene, &st);
     let dp = (0..3).map(|a| (p1[a] - p0[a]).abs()).fold(0.0, f64::max) / scale;
     println!("momentum drift through the fracture: {dp:.2e}");
     assert!(dp < 1e-10);

@@ -236,21 +236,12 @@ fn free_vibration_conserves_energy_and_momentum() {
         let mut eng = CpuEngine::new(scene.clone());
         let dt = scene.stable_dt(1.5, 1.0);
         eng.set_dt(dt);
-        let momentum = |st: &State| -> [f64; 3] {
-            let mut p = [0.0; 3];
-            for i in 0..scene.len() {
-                for a in 0..3 {
-                    p[a] += scene.mass[i] * st.v[i][a];
-                }
-            }
-            p
-        };
         let st0 = eng.snapshot();
-        let p0 = momentum(&st0);
+        let p0 = common::momentum(&scene, &st0);
         let scale: f64 = (0..scene.len()).map(|i| scene.mass[i] * st0.v[i].iter().map(|v| v * v).sum::<f64>().sqrt()).sum();
         let steps = (10.0 * period / dt).ceil() as u64;
         let residual = energy_run(&mut eng, &scene, steps, 50);
-        let p1 = momentum(&eng.snapshot());
+        let p1 = common::momentum(&scene, &eng.snapshot());
         let dp = (0..3).map(|a| (p1[a] - p0[a]).abs()).fold(0.0, f64::max) / scale;
         let ep_max = eng.snapshot().ep.iter().cloned().fold(0.0, f64::max);
         println!("xsph eps {eps}: {steps} steps (10 periods of {:.2} us): energy residual {residual:.3e}, momentum drift {dp:.2e}, max ep {ep_max:.1e}", period * 1e6);

@@ -147,3 +147,14 @@ pub fn series_differences(a: &RunOutput, b: &RunOutput) -> Vec<(String, f64)> {
         })
         .collect()
 }
+
+/// Total linear momentum `sum m v` of a state.
+pub fn momentum(scene: &Scene, st: &ringsph::engine::State) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for (m, v) in scene.mass.iter().zip(&st.v) {
+        for (pa, va) in p.iter_mut().zip(v) {
+            *pa += m * va;
+        }
+    }
+    p
+}
