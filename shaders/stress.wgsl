@@ -111,7 +111,7 @@ fn store_point(i: u32, mp: MaterialPoint) {
     stress[2u * i] = vec4f(s[0][0], s[1][1], s[2][2], s[1][0]);
     stress[2u * i + 1u] = vec4f(s[2][1], s[2][0], mp.p, 0.0);
     scal[i] = vec4f(mp.ep, mp.d, mp.dtemp, mp.e);
-    scal2[i] = vec4f(mp.wp, mp.epdot, scal2[i].z, 0.0);
+    scal2[i] = vec4f(mp.wp, mp.epdot, scal2[i].z, scal2[i].w);
     if (mp.failed) {
         flags[i] = flags[i] | FLAG_FAILED;
     }

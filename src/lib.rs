@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod bench;
 pub mod config;
 pub mod engine;
+pub mod loading;
 pub mod output;
 pub mod physics;
 pub mod run;

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use ringsph::config::{case_path, Config, ConfigError};
+use ringsph::config::{Config, ConfigError};
 use ringsph::engine::EngineKind;
 use ringsph::run::{run, RunOptions};
 
@@ -32,7 +32,7 @@ struct Cli {
 
 #[derive(Args, Debug, Clone)]
 struct CaseArgs {
-    /// A shipped case: a file in configs/ (e.g. bar-5k)
+    /// A shipped case (embedded copies of configs/): 5kv, 6kv, 7kv, 8kv, ring-elastic, bar-5k, bar-45k, bar-366k
     #[arg(long, conflicts_with = "config")]
     case: Option<String>,
     /// A case file
@@ -74,14 +74,13 @@ impl From<EngineArg> for EngineKind {
 }
 
 fn load(case: &CaseArgs, extra: &[String]) -> Result<Config, ConfigError> {
-    let path = match (&case.case, &case.config) {
-        (Some(name), _) => case_path(name)?,
-        (None, Some(p)) => p.clone(),
-        (None, None) => return Err(ConfigError("give a case: --case NAME or --config FILE".into())),
-    };
     let mut sets = case.set.clone();
     sets.extend_from_slice(extra);
-    Config::load(&path, &sets)
+    match (&case.case, &case.config) {
+        (Some(name), _) => Config::shipped(name, &sets),
+        (None, Some(p)) => Config::load(p, &sets),
+        (None, None) => Err(ConfigError("give a case: --case NAME or --config FILE".into())),
+    }
 }
 
 fn utc_stamp() -> String {

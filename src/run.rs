@@ -5,13 +5,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
-use crate::analysis::{first_non_finite, series_row, EnergyLedger, SeriesRow};
+use crate::analysis::{first_non_finite, necks, ring_means, series_row, EnergyLedger, SeriesRow};
 use crate::config::Config;
 use crate::engine::cpu::CpuEngine;
 use crate::engine::gpu::GpuEngine;
 use crate::engine::{Engine, EngineKind, State};
-use crate::output::{write_atomic, Series, Summary};
-use crate::scene::Scene;
+use crate::loading::BodyMeans;
+use crate::output::{write_atomic, RingSummary, Series, Summary};
+use crate::scene::{Scene, SceneKind};
 
 /// How to run a case (the CLI's flags other than the config itself).
 #[derive(Clone, Debug)]
@@ -63,8 +64,11 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
     (v, j)
 }
 
-/// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv` and
-/// `summary.json` into `opts.out`. I/O errors are returned as messages.
+/// The ring measurement time of SPEC §11 (`radial_velocity_40us`, the paper's nominal expansion speed).
+pub const RING_MEASURE_TIME: f64 = 40e-6;
+
+/// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
+/// `summary.json` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
@@ -84,6 +88,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     }
     let flag = interrupted();
     let started = Instant::now();
+    let is_ring = matches!(scene.kind, SceneKind::Ring { .. });
+    let bins = necks::bins(&scene);
 
     let mut state = engine.observe();
     let (v_max, j_max) = speed_and_dilatation(&state);
@@ -97,16 +103,24 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let every = ((cfg.output_interval / dt).round() as u64).max(1);
     let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
 
-    let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut ep_rows: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut ledger = EnergyLedger::default();
-    let intact = crate::analysis::fracture::fragments(&scene, &state, 0.01);
+    let intact = crate::analysis::fracture::fragments(&scene, &state.active, 0.01);
     let mut row = series_row(&scene, &state, intact);
-    series.row(&row.values(&scene, ledger.add(&row))).map_err(io)?;
+    rows.push(row.values(&scene, ledger.add(&row)));
+    let mut max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if is_ring {
+        ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
+    }
 
-    let mut first_fracture = None;
+    let mut watch = FractureWatch { check: engine.check_every(), failures: engine.failures(), first: None, on: scene.model.damage };
+    let mut at_measure: Option<(f64, BodyMeans)> = None;
+    let mut measured: Option<BodyMeans> = None;
     let mut status = "completed";
     let mut message = None;
     let mut done = 0u64;
+    let mut next_row = chunk;
     let mut last_dt_update = 0u64;
     let mut last_print = Instant::now();
     loop {
@@ -114,8 +128,17 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         if left == 0 {
             break;
         }
-        let n = chunk.min(left);
-        engine.advance(n)?;
+        let mut n = (next_row - done).min(left);
+        // Rings: stop at the last step before the measurement time and at the first after it.
+        if is_ring && measured.is_none() {
+            let before = ((RING_MEASURE_TIME - state.time) / dt).floor();
+            if before == 0.0 {
+                n = 1;
+            } else if before >= 1.0 && (before as u64) < n {
+                n = before as u64;
+            }
+        }
+        watch.advance(&mut *engine, &scene, n, state.time, dt)?;
         done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.observe();
@@ -124,11 +147,31 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             message = Some(format!("non-finite {what} at particle {i}, detected at step {}", state.step));
             break;
         }
-        row = series_row(&scene, &state, intact);
-        if first_fracture.is_none() && !row.cuts.is_empty() {
-            first_fracture = Some((state.time, row.cuts.clone()));
+        if is_ring && measured.is_none() {
+            let m = ring_means(&scene, &state, 0);
+            if state.time <= RING_MEASURE_TIME {
+                at_measure = Some((state.time, m));
+            } else if let Some((ta, ma)) = at_measure {
+                let w = (RING_MEASURE_TIME - ta) / (state.time - ta);
+                let lerp = |a: f64, b: f64| a + w * (b - a);
+                measured = Some(BodyMeans {
+                    radius: lerp(ma.radius, m.radius),
+                    radial_velocity: lerp(ma.radial_velocity, m.radial_velocity),
+                    temperature: lerp(ma.temperature, m.temperature),
+                    mean_er: m.mean_er,
+                });
+            }
         }
-        series.row(&row.values(&scene, ledger.add(&row))).map_err(io)?;
+        if done < next_row && steps_left(done, state.time, dt) > 0 {
+            continue; // an extra stop for the measurement, not an output row
+        }
+        next_row = done + chunk;
+        row = series_row(&scene, &state, intact);
+        rows.push(row.values(&scene, ledger.add(&row)));
+        max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
+        if is_ring {
+            ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
+        }
         if cfg.dt_update_every > 0 && done - last_dt_update >= cfg.dt_update_every {
             let (v_max, j_max) = speed_and_dilatation(&state);
             dt = scene.stable_dt(v_max, j_max);
@@ -140,11 +183,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             let el = started.elapsed().as_secs_f64();
             let left = steps_left(done, state.time, dt);
             eprintln!(
-                "  step {done} of ~{}  t = {:.3} us  {:.0}%  elapsed {el:.0} s, about {:.0} s left",
+                "  step {done} of ~{}  t = {:.3} us  {:.0}%  elapsed {el:.0} s, about {:.0} s left  failed {}  fragments {}",
                 done + left,
                 state.time * 1e6,
                 100.0 * done as f64 / (done + left) as f64,
-                el * left as f64 / done as f64
+                el * left as f64 / done as f64,
+                row.failed_particles,
+                row.fragments,
             );
         }
         if flag.load(Ordering::SeqCst) {
@@ -153,9 +198,37 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             break;
         }
     }
-    series.finish().map_err(io)?;
     let wall = started.elapsed().as_secs_f64();
     let (steps, time) = (state.step, state.time);
+
+    // End of run: necks of the final cross-section profile, then (rings) the probes chosen from them.
+    let profile = necks::profile(&scene, &state, &bins);
+    let neck_bins = necks::find_necks(&profile.area_ratio, cfg.analysis.neck_depth, bins.periodic);
+    let first_fracture = watch.first.clone();
+    let mut header = SeriesRow::header(&scene);
+    let mut ring_summary = None;
+    if is_ring {
+        let probes = probe_bins(&scene, &bins, &profile, &neck_bins, first_fracture.as_ref().map(|f| f.1[0]), cfg.analysis.probe_near_distance);
+        header.extend(["probe_neck_ep", "probe_near_ep", "probe_opposite_ep"]);
+        for (r, (_, ep)) in rows.iter_mut().zip(&ep_rows) {
+            r.extend(probes.iter().map(|&b| ep[b]));
+        }
+        write_ep_bins(&opts.out, &bins, &ep_rows).map_err(io)?;
+        let loading = engine.loading();
+        ring_summary = Some(RingSummary {
+            radial_velocity_40us_m_s: measured.map(|m| m.radial_velocity),
+            mean_temperature_40us_K: measured.map(|m| m.temperature),
+            peak_I1_A: loading.first().map_or(0.0, |l| l.peak_i1),
+            peak_I2_A: loading.first().map_or(0.0, |l| l.peak_i2),
+            max_temperature_K: max_temperature,
+            probe_angles_rad: probes.map(|b| bins.centre[b]),
+        });
+    }
+    let mut series = Series::create(&opts.out, &header).map_err(io)?;
+    for r in &rows {
+        series.row(r).map_err(io)?;
+    }
+    series.finish().map_err(io)?;
     drop(state);
     let summary = Summary {
         case: cfg.case.clone(),
@@ -174,10 +247,92 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         kernel_fallbacks: engine.kernel_fallbacks(),
         first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
         first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
+        first_fracture_resolution_s: watch.check as f64 * dt,
         fragments: row.fragments,
         failed_particles: row.failed_particles,
+        necks: neck_bins.len(),
+        neck_at: neck_bins.iter().map(|&b| bins.centre[b]).collect(),
+        ring: ring_summary,
     };
     let json = serde_json::to_string_pretty(&summary).expect("serialisable summary");
     write_atomic(&opts.out, "summary.json", json.as_bytes()).map_err(io)?;
     Ok(summary)
+}
+
+/// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
+/// engine's failure counter is cheap to read), the active pairs are searched for a section crossed by none
+/// (SPEC §11). Stops looking once the first cut is found.
+struct FractureWatch {
+    check: u64,
+    failures: u64,
+    /// `(time, cut sections)` of the first cut.
+    first: Option<(f64, Vec<f64>)>,
+    /// Whether anything can fail (damage on).
+    on: bool,
+}
+
+impl FractureWatch {
+    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, t0: f64, dt: f64) -> Result<(), String> {
+        if !self.on || self.first.is_some() {
+            return engine.advance(steps);
+        }
+        let mut done = 0;
+        while done < steps {
+            let k = self.check.min(steps - done);
+            engine.advance(k)?;
+            done += k;
+            let f = engine.failures();
+            if f != self.failures {
+                self.failures = f;
+                let cuts = crate::analysis::fracture::cut_sections(scene, &engine.active_pairs());
+                if !cuts.is_empty() {
+                    self.first = Some((t0 + done as f64 * dt, cuts));
+                    return engine.advance(steps - done);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The probe bins of a ring (SPEC §11): the first neck to fracture (the bin beside the first cut with the
+/// larger plastic strain; without a cut, the deepest neck; without a neck, the most strained bin), the bin
+/// `near` along the circumference from it, and the bin diametrically opposite.
+fn probe_bins(scene: &Scene, bins: &necks::Bins, profile: &necks::Profile, neck_bins: &[usize], first_cut: Option<f64>, near: f64) -> [usize; 3] {
+    let m = bins.count;
+    let ep = &profile.ep_mean;
+    let neck = match (first_cut, neck_bins.is_empty()) {
+        (Some(angle), _) => {
+            // The cut plane at (k + 1/2) 2pi/M lies between bins k and k + 1.
+            let k = ((angle / bins.width - 0.5).round() as usize) % m;
+            if ep[(k + 1) % m] > ep[k] { (k + 1) % m } else { k }
+        }
+        (None, false) => *neck_bins.iter().min_by(|&&a, &&b| profile.area_ratio[a].total_cmp(&profile.area_ratio[b])).unwrap(),
+        (None, true) => (0..m).max_by(|&a, &b| ep[a].total_cmp(&ep[b])).unwrap_or(0),
+    };
+    let radius = match scene.kind {
+        SceneKind::Ring { radius } => radius,
+        SceneKind::Bar { .. } => unreachable!("ring probes"),
+    };
+    let offset = ((near / (radius * bins.width)).round() as usize).max(1);
+    [neck, (neck + offset) % m, (neck + m / 2) % m]
+}
+
+/// `ep_bins.csv`: the mean effective plastic strain of every angular bin at every output row, so that any
+/// probe can be picked after the run. Columns are named by the bin's reference angle in degrees.
+fn write_ep_bins(dir: &std::path::Path, bins: &necks::Bins, rows: &[(f64, Vec<f64>)]) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    let mut text = String::from("t_s");
+    for c in &bins.centre {
+        let _ = write!(text, ",ep_{:.3}deg", c.to_degrees());
+    }
+    text.push('\n');
+    for (t, ep) in rows {
+        let _ = write!(text, "{t:e}");
+        for e in ep {
+            let _ = write!(text, ",{e:e}");
+        }
+        text.push('\n');
+    }
+    write_atomic(dir, "ep_bins.csv", text.as_bytes())
 }

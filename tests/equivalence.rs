@@ -374,7 +374,7 @@ fn corrected_kernel_reproduces_identity() {
 #[test]
 fn bar_5k_series_match_after_200_steps() {
     use ringsph::engine::EngineKind;
-    let cfg = ringsph::config::Config::load(&ringsph::config::case_path("bar-5k").unwrap(), &[]).unwrap();
+    let cfg = ringsph::config::Config::shipped("bar-5k", &[]).unwrap();
     if gpu_engine(&Arc::new(cfg.build_scene())).is_none() {
         return;
     }

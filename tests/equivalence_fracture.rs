@@ -201,8 +201,8 @@ fn steps_with_failures_match() {
 /// mid-length and every 53rd particle failed by script, pruned on both engines.
 #[test]
 fn bar_5k_scripted_failures_prune_like_cpu() {
-    use ringsph::config::{case_path, Config};
-    let cfg = Config::load(&case_path("bar-5k").unwrap(), &["model=model6".to_string()]).unwrap();
+    use ringsph::config::Config;
+    let cfg = Config::shipped("bar-5k", &["model=model6".to_string()]).unwrap();
     let scene = Arc::new(cfg.build_scene());
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
@@ -233,7 +233,7 @@ fn bar_5k_scripted_failures_prune_like_cpu() {
 #[test]
 fn cone_table_covers_what_f32_cannot_decide() {
     use nalgebra::Vector3;
-    use ringsph::config::{case_path, Config};
+    use ringsph::config::Config;
     use ringsph::engine::gpu::fracture::{cone_margins, cone_table};
     use ringsph::engine::gpu::layout::CONE_BAND;
     use ringsph::physics::fracture::hidden_behind;
@@ -246,7 +246,7 @@ fn cone_table_covers_what_f32_cannot_decide() {
         let p: V = std::array::from_fn(|k| if fma { (-a[k]).mul_add(s, rel[k]) } else { rel[k] - a[k] * s });
         (s - d, dot(p, p).sqrt() - 0.5 * dx * s / d)
     }
-    let cfg = Config::load(&case_path("bar-5k").unwrap(), &[]).unwrap();
+    let cfg = Config::shipped("bar-5k", &[]).unwrap();
     let scene = cfg.build_scene();
     let (n, dx, pairs) = (scene.len(), scene.numerics.dx, &scene.pairs);
     let table = cone_table(&scene).unwrap();
@@ -299,7 +299,7 @@ fn cone_table_covers_what_f32_cannot_decide() {
 #[test]
 fn bar_5k_breaks_alike_on_both_engines() {
     use ringsph::engine::EngineKind;
-    let cfg = ringsph::config::Config::load(&ringsph::config::case_path("bar-5k").unwrap(), &[]).unwrap();
+    let cfg = ringsph::config::Config::shipped("bar-5k", &[]).unwrap();
     if gpu_engine(&Arc::new(cfg.build_scene())).is_none() {
         return;
     }

@@ -43,7 +43,7 @@ fn one_failed_cross_section_leaves_diagonal_bridges() {
         .count();
     println!("one failed slab of {}: {bridges} active pairs still bridge it", mid.len());
     assert!(bridges > 0);
-    assert!(ringsph::analysis::fracture::cut_sections(&scene, &pruned).is_empty());
+    assert!(ringsph::analysis::fracture::cut_sections(&scene, &pruned.active).is_empty());
 }
 
 #[test]
@@ -72,11 +72,11 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
     }
     println!("failing {} particles removed {} directed pairs", mid.len(), removed);
     // The cut: no active pair crosses the failed slabs (the planes before, between and after them).
-    let cuts = ringsph::analysis::fracture::cut_sections(&scene, &pruned);
+    let cuts = ringsph::analysis::fracture::cut_sections(&scene, &pruned.active);
     let dx = scene.numerics.dx;
     assert_eq!(cuts.len(), 3, "{cuts:?}");
     assert!(cuts.iter().all(|&x| x > 11.9 * dx && x < 14.1 * dx), "{cuts:?}");
-    assert_eq!(ringsph::analysis::fracture::fragments(&scene, &pruned, 0.01), 2);
+    assert_eq!(ringsph::analysis::fracture::fragments(&scene, &pruned.active, 0.01), 2);
     eng.advance(200).unwrap();
     let st = eng.snapshot();
     let p1 = common::momentum(&scene, &st);

@@ -2,13 +2,13 @@
 
 mod common;
 
-use ringsph::config::{case_path, Config};
+use ringsph::config::Config;
 use ringsph::scene::ring::{layout, RingSpec};
 
 #[test]
 fn shipped_bars_match_the_papers_counts() {
     for (case, paper) in [("bar-5k", 5_664.0), ("bar-45k", 44_800.0), ("bar-366k", 365_864.0)] {
-        let cfg = Config::load(&case_path(case).unwrap(), &[]).unwrap();
+        let cfg = Config::shipped(case, &[]).unwrap();
         let ringsph::config::SceneSpec::Bar(bar) = &cfg.scene else { panic!("{case} is not a bar") };
         let dx = bar.dx;
         let n = ["length", "thickness", "height"]
@@ -20,7 +20,7 @@ fn shipped_bars_match_the_papers_counts() {
         assert!((n / paper - 1.0).abs() < 0.05);
     }
     // The smallest one built for real: defect, grips and probes where SPEC §9 puts them.
-    let scene = Config::load(&case_path("bar-5k").unwrap(), &[]).unwrap().build_scene();
+    let scene = Config::shipped("bar-5k", &[]).unwrap().build_scene();
     assert_eq!(scene.len(), 176 * 4 * 8);
     let defect: Vec<usize> = (0..scene.len()).filter(|&i| scene.material[i] == 1).collect();
     assert_eq!(defect.len(), 2 * 2 * 8, "0.25 mm x 0.25 mm x full height at dx = 0.125 mm");

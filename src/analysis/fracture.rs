@@ -1,15 +1,18 @@
 //! Fracture measurements on the active-pair graph (SPEC §11): cut sections and fragments.
 
-use crate::engine::State;
 use crate::scene::{Scene, SceneKind};
+
+fn is_active(active: &[u32], k: usize) -> bool {
+    active[k / 32] >> (k % 32) & 1 == 1
+}
 
 /// A particle's (or plane's) index to a coordinate.
 type Map<'a> = Box<dyn Fn(usize) -> f64 + 'a>;
 
-/// The sections that no active pair crosses (bar: their `x` [m]; ring: their angle [rad]).
+/// The sections that no active pair crosses (`active`: one bit per CSR pair, as `State::active`) (bar: their `x` [m]; ring: their angle [rad]).
 /// Bar: the planes `x = k dx` between particle slabs, `k = 1 .. nx-1`. Ring: `M = int(2 pi R / dx)` planes
 /// at angles `(k + 1/2) 2 pi / M`; a pair covers the planes on the shorter arc between its particles.
-pub fn cut_sections(scene: &Scene, st: &State) -> Vec<f64> {
+pub fn cut_sections(scene: &Scene, active: &[u32]) -> Vec<f64> {
     let dx = scene.numerics.dx;
     // Plane k sits at coordinate k of `coord`, which maps it back to metres or radians by `place`.
     let (m, periodic, coord, place): (usize, bool, Map, Map) = match scene.kind {
@@ -45,7 +48,7 @@ pub fn cut_sections(scene: &Scene, st: &State) -> Vec<f64> {
     for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
             let j = scene.pairs.neighbours[k] as usize;
-            if j < i || !st.pair_active(k) {
+            if j < i || !is_active(active, k) {
                 continue; // each pair once, from its lower index
             }
             let (mut a, mut b) = (coord(i), coord(j));
@@ -74,7 +77,7 @@ pub fn cut_sections(scene: &Scene, st: &State) -> Vec<f64> {
 }
 
 /// Connected pieces of the active-pair graph holding at least `min_fraction` of the mass (SPEC §11).
-pub fn fragments(scene: &Scene, st: &State, min_fraction: f64) -> usize {
+pub fn fragments(scene: &Scene, active: &[u32], min_fraction: f64) -> usize {
     let n = scene.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     fn root(p: &mut [u32], mut i: u32) -> u32 {
@@ -86,7 +89,7 @@ pub fn fragments(scene: &Scene, st: &State, min_fraction: f64) -> usize {
     }
     for i in 0..n {
         for k in scene.pairs.range(i) {
-            if st.pair_active(k) {
+            if is_active(active, k) {
                 let (a, b) = (root(&mut parent, i as u32), root(&mut parent, scene.pairs.neighbours[k]));
                 if a != b {
                     parent[a.max(b) as usize] = a.min(b);

@@ -1,9 +1,22 @@
 //! Measurements of a state (SPEC §11): energies, probes, forces. Read-only on scene and state.
 
 pub mod fracture;
+pub mod necks;
 
 use crate::engine::State;
+use crate::loading::{body_means, BodyMeans};
 use crate::scene::{Scene, SceneKind};
+
+/// A ring's loading columns of a series row (SPEC §8, §11).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RingRow {
+    /// Mass-weighted mean radius, radial velocity (full step) and temperature of the ring.
+    pub means: BodyMeans,
+    pub i1: f64,
+    pub i2: f64,
+    /// Work of the body force [J].
+    pub body_force_work: f64,
+}
 
 /// One row of series.csv.
 #[derive(Clone, Debug, PartialEq)]
@@ -30,14 +43,17 @@ pub struct SeriesRow {
     pub fragments: usize,
     /// Sections crossed by no active pair (SPEC §11): bar `x` [m], ring angle [rad].
     pub cuts: Vec<f64>,
+    /// Rings: the loading columns.
+    pub ring: Option<RingRow>,
 }
 
 impl SeriesRow {
     /// Column names, in the order of [`SeriesRow::values`].
     pub fn header(scene: &Scene) -> Vec<&'static str> {
         let mut h = vec!["t_s", "step", "kinetic_J", "internal_J", "plastic_work_J", "external_work_J", "energy_residual", "failed_particles", "fragments"];
-        if matches!(scene.kind, SceneKind::Bar { .. }) {
-            h.extend(["neck_ep", "outside_ep", "end_force_N"]);
+        match scene.kind {
+            SceneKind::Bar { .. } => h.extend(["neck_ep", "outside_ep", "end_force_N"]),
+            SceneKind::Ring { .. } => h.extend(["mean_radius_m", "radial_velocity_m_s", "I1_A", "I2_A", "mean_temperature_K", "body_force_work_J"]),
         }
         h
     }
@@ -55,8 +71,10 @@ impl SeriesRow {
             self.failed_particles as f64,
             self.fragments as f64,
         ];
-        if matches!(scene.kind, SceneKind::Bar { .. }) {
-            v.extend([self.neck_ep, self.outside_ep, self.end_force]);
+        match (&scene.kind, &self.ring) {
+            (SceneKind::Bar { .. }, _) => v.extend([self.neck_ep, self.outside_ep, self.end_force]),
+            (SceneKind::Ring { .. }, Some(r)) => v.extend([r.means.radius, r.means.radial_velocity, r.i1, r.i2, r.means.temperature, r.body_force_work]),
+            (SceneKind::Ring { .. }, None) => unreachable!("ring rows carry their ring columns"),
         }
         v
     }
@@ -76,7 +94,7 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
     let (fragments, cuts) = if failed_particles == 0 {
         (intact_fragments, Vec::new())
     } else {
-        (fracture::fragments(scene, st, 0.01), fracture::cut_sections(scene, st))
+        (fracture::fragments(scene, &st.active, 0.01), fracture::cut_sections(scene, &st.active))
     };
     let n = scene.len();
     let kinetic = (0..n)
@@ -87,7 +105,15 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         .sum();
     let internal = (0..n).map(|i| scene.mass[i] * st.e[i]).sum();
     let plastic_work = (0..n).map(|i| scene.mass[i] * st.wp[i]).sum();
-    let external_work = st.wext.iter().sum();
+    let body_force_work = body_force_work(scene, st);
+    let external_work = st.wext.iter().sum::<f64>() + body_force_work;
+    let ring = match scene.kind {
+        SceneKind::Ring { .. } => {
+            let (i1, i2) = st.loading.first().map_or((0.0, 0.0), |l| (l.i1, l.i2));
+            Some(RingRow { means: ring_means(scene, st, 0), i1, i2, body_force_work })
+        }
+        SceneKind::Bar { .. } => None,
+    };
     let end_force = -scene.probes.moving_end.iter().map(|&i| scene.mass[i as usize] * st.acc[i as usize][0]).sum::<f64>();
     SeriesRow {
         t: st.time,
@@ -102,7 +128,48 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         failed_particles,
         fragments,
         cuts,
+        ring,
     }
+}
+
+/// Work of the body force up to the state's full step `t^n` [J]. The force passes accumulate the work of
+/// each step's impulse over `[t^{n-1/2}, t^{n+1/2}]`, `m b^n . (v^{n-1/2} + v^{n+1/2}) dt / 2`; the half after
+/// `t^n`, `m b^n . (v^n + v^{n+1/2}) dt / 4`, is taken off so that the work sits at the time level of the
+/// kinetic and internal energies (otherwise the energy residual carries `P dt / 2`, 3% of the work in the
+/// first microsecond of a driven ring). `b^n` is taken along the state's current radial directions.
+pub fn body_force_work(scene: &Scene, st: &State) -> f64 {
+    let total: f64 = st.wbody.iter().sum();
+    if st.step == 0 || st.loading.is_empty() {
+        return total;
+    }
+    let mut late = 0.0;
+    for (b, body) in scene.bodies.iter().enumerate() {
+        let l = &st.loading[b];
+        let b_r = l.force / body.ring.mass;
+        for i in body.range.clone() {
+            let (x, y) = (scene.x0[i][0] + st.u[i][0] - body.axis[0], scene.x0[i][1] + st.u[i][1] - body.axis[1]);
+            let r = (x * x + y * y).sqrt();
+            if r == 0.0 {
+                continue;
+            }
+            let e = [x / r - l.mean_er[0], y / r - l.mean_er[1]];
+            let v = |a: usize| st.v[i][a] - 0.25 * st.dt * st.acc[i][a]; // (v^n + v^{n+1/2}) / 2
+            late += scene.mass[i] * b_r * (e[0] * v(0) + e[1] * v(1)) * 0.5 * st.dt;
+        }
+    }
+    total - late
+}
+
+/// Mean radius, radial velocity and temperature of body `b` of a state (SPEC §8), with the velocity taken at
+/// the state's full step (`v^n = v^{n+1/2} - dt a^n / 2`, as the kinetic energy).
+pub fn ring_means(scene: &Scene, st: &State, b: usize) -> BodyMeans {
+    let body = &scene.bodies[b];
+    let half = if st.step == 0 { 0.0 } else { 0.5 * st.dt };
+    body_means(body.range.clone(), |i| {
+        let x = [scene.x0[i][0] + st.u[i][0] - body.axis[0], scene.x0[i][1] + st.u[i][1] - body.axis[1]];
+        let v = [st.v[i][0] - half * st.acc[i][0], st.v[i][1] - half * st.acc[i][1]];
+        (x, v, scene.mass[i], st.temp[i])
+    })
 }
 
 /// Energy balance over a run: residual `|K + U - K0 - U0 - W_ext| / scale`, with `scale` the largest of
@@ -138,5 +205,10 @@ pub fn first_non_finite(st: &State) -> Option<(&'static str, usize)> {
     if let Some(i) = bad1(&st.ep) { return Some(("plastic strain", i)) }
     if let Some(i) = bad1(&st.temp) { return Some(("temperature", i)) }
     if let Some(i) = bad1(&st.e) { return Some(("internal energy", i)) }
+    for (b, l) in st.loading.iter().enumerate() {
+        if ![l.q, l.i1, l.i2, l.force].iter().all(|x| x.is_finite()) {
+            return Some(("loading (charge, currents or force)", b));
+        }
+    }
     None
 }

@@ -10,7 +10,9 @@ pub use reader::ConfigError;
 use reader::{Result, Section};
 use units::Dim;
 
+use crate::loading::{Circuit, Conductor, CurrentSource, CurrentTable, LoadingSpec};
 use crate::physics::damage::DamageParams;
+use crate::physics::em::Coil;
 use crate::physics::kernel::KernelMode;
 use crate::physics::material::Material;
 use crate::physics::stress::ModelSwitches;
@@ -23,6 +25,84 @@ use crate::scene::{Scene, Settings};
 pub enum SceneSpec {
     Bar(BarSpec),
     Ring(RingSpec),
+}
+
+/// The coil as configured (`[loading.coil]`): a single-layer helix centred on the ring's mid-plane.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct CoilSpec {
+    pub turns: u64,
+    pub radius: f64,
+    pub pitch: f64,
+    pub wire_radius: f64,
+}
+
+impl Default for CoilSpec {
+    /// shared/data/circuit-start.toml.
+    fn default() -> Self {
+        CoilSpec { turns: 3, radius: 11.0e-3, pitch: 2.0e-3, wire_radius: 0.5e-3 }
+    }
+}
+
+impl CoilSpec {
+    pub fn coil(&self) -> Coil {
+        Coil::helix(self.turns as usize, self.radius, self.pitch, self.wire_radius)
+    }
+}
+
+/// A ring's loading as configured (`[loading]`, SPEC §8).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadingConfig {
+    /// `circuit`, `table` or `none` (initial radial velocity only).
+    pub currents: String,
+    /// Uniform initial radial velocity [m/s].
+    pub radial_velocity: f64,
+    /// The currents table (read and checked when the case is loaded), with its path.
+    pub table: Option<(PathBuf, CurrentTable)>,
+    /// The bank and primary; `voltage` is `loading.voltage`.
+    pub circuit: Circuit,
+    pub coil: CoilSpec,
+    pub conductor: Conductor,
+}
+
+impl Default for LoadingConfig {
+    /// shared/data/circuit-start.toml, no currents.
+    fn default() -> Self {
+        LoadingConfig {
+            currents: "none".into(),
+            radial_velocity: 0.0,
+            table: None,
+            circuit: Circuit { capacitance: 12e-6, voltage: 0.0, external_inductance: 300e-9, primary_resistance: 20e-3 },
+            coil: CoilSpec::default(),
+            conductor: Conductor::default(),
+        }
+    }
+}
+
+impl LoadingConfig {
+    /// The scene's loading: `None` without currents.
+    pub fn spec(&self) -> Option<LoadingSpec> {
+        let currents = match self.currents.as_str() {
+            "circuit" => CurrentSource::Circuit(self.circuit),
+            "table" => CurrentSource::Table(self.table.as_ref().expect("validated: table present").1.clone()),
+            _ => return None,
+        };
+        Some(LoadingSpec { coil: self.coil.coil(), currents, conductor: self.conductor })
+    }
+}
+
+/// Case-level analysis settings (`[analysis]`, SPEC §11).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct AnalysisConfig {
+    /// A neck is a local minimum of the cross-section this fraction below its neighbouring maxima.
+    pub neck_depth: f64,
+    /// The `near` probe's distance from the first neck along the circumference [m].
+    pub probe_near_distance: f64,
+}
+
+impl Default for AnalysisConfig {
+    fn default() -> Self {
+        AnalysisConfig { neck_depth: 0.1, probe_near_distance: 2.0e-3 }
+    }
 }
 
 /// A validated case, SI throughout.
@@ -45,34 +125,36 @@ pub struct Config {
     pub damage: DamageParams,
     /// Simulated time between rows of series.csv.
     pub output_interval: f64,
+    /// Ring cases: the loading (default: none).
+    pub loading: LoadingConfig,
+    pub analysis: AnalysisConfig,
 }
 
-/// The directory holding the shipped cases.
-pub fn configs_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("configs")
-}
+/// The shipped cases (`configs/*.toml`), embedded in the binary so that `--case NAME` works from any
+/// directory and from an installed binary.
+pub const SHIPPED: &[(&str, &str)] = &[
+    ("5kv", include_str!("../../configs/5kv.toml")),
+    ("6kv", include_str!("../../configs/6kv.toml")),
+    ("7kv", include_str!("../../configs/7kv.toml")),
+    ("8kv", include_str!("../../configs/8kv.toml")),
+    ("bar-366k", include_str!("../../configs/bar-366k.toml")),
+    ("bar-45k", include_str!("../../configs/bar-45k.toml")),
+    ("bar-5k", include_str!("../../configs/bar-5k.toml")),
+    ("ring-elastic", include_str!("../../configs/ring-elastic.toml")),
+];
 
-/// Names of the shipped cases (file stems in `configs/`).
+/// Names of the shipped cases.
 pub fn case_names() -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(configs_dir())
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter_map(|e| e.path().file_name()?.to_str()?.strip_suffix(".toml").map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
+    SHIPPED.iter().map(|(n, _)| n.to_string()).collect()
 }
 
-/// Reads a shipped case by name.
-pub fn case_path(name: &str) -> Result<PathBuf> {
-    let p = configs_dir().join(format!("{name}.toml"));
-    if p.is_file() {
-        Ok(p)
-    } else {
-        Err(ConfigError(format!("--case {name}: no such case (available: {})", case_names().join(", "))))
-    }
+/// The text of a shipped case.
+pub fn case_text(name: &str) -> Result<&'static str> {
+    SHIPPED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| ConfigError(format!("--case {name}: no such case (available: {})", case_names().join(", "))))
 }
 
 /// Applies one `--set dotted.key=value`; the value is read as TOML, or as a string where it is not TOML.
@@ -103,20 +185,35 @@ pub fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<()> {
 }
 
 impl Config {
-    /// Loads a case file, applies overrides, validates.
+    /// Loads a case file, applies overrides, validates. Relative file names in it are taken from its directory.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
-        let mut root: toml::Table =
-            toml::from_str(&text).map_err(|e| ConfigError(format!("{}: {}", path.display(), e.message())))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
+        Config::parse(&text, &path.display().to_string(), stem, path.parent().unwrap_or(Path::new(".")), overrides)
+    }
+
+    /// Loads a shipped case by name (relative file names from the current directory).
+    pub fn shipped(name: &str, overrides: &[String]) -> Result<Config> {
+        Config::parse(case_text(name)?, &format!("--case {name}"), name, Path::new("."), overrides)
+    }
+
+    /// Parses case text (`origin` names it in errors), applies overrides, validates.
+    fn parse(text: &str, origin: &str, stem: &str, base: &Path, overrides: &[String]) -> Result<Config> {
+        let mut root: toml::Table = toml::from_str(text).map_err(|e| ConfigError(format!("{origin}: {}", e.message())))?;
         for o in overrides {
             apply_override(&mut root, o)?;
         }
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case").to_string();
-        Config::from_table(&root, &stem)
+        Config::from_table_in(&root, stem, base)
     }
 
-    /// Validates a parsed table. `default_case` names the case when the table does not.
+    /// Validates a parsed table. `default_case` names the case when the table does not; relative file
+    /// names (the currents table) are taken from the current directory.
     pub fn from_table(root: &toml::Table, default_case: &str) -> Result<Config> {
+        Config::from_table_in(root, default_case, Path::new("."))
+    }
+
+    /// As [`Config::from_table`], with relative file names taken from `base` (the case file's directory).
+    pub fn from_table_in(root: &toml::Table, default_case: &str, base: &Path) -> Result<Config> {
         let empty = toml::Table::new();
         let top = Section::new("", root);
         let case = top.string("case")?.unwrap_or_else(|| default_case.to_string());
@@ -146,20 +243,25 @@ impl Config {
         let (model_preset, model) = read_model(&top, &empty)?;
         let damage = read_damage(&top.section("damage", &empty)?)?;
 
-        let scene = match scene_kind.as_str() {
+        let (scene, loading) = match scene_kind.as_str() {
             "ring" => {
                 if top.has("bar") {
                     return Err(ConfigError("bar: a table for a bar in a ring case".into()));
                 }
-                SceneSpec::Ring(read_ring(&top.section("ring", &empty)?)?)
+                let ring = read_ring(&top.section("ring", &empty)?)?;
+                let loading = read_loading(&top.section("loading", &empty)?, &ring, base)?;
+                (SceneSpec::Ring(ring), loading)
             }
             _ => {
-                if top.has("ring") {
-                    return Err(ConfigError("ring: a table for a ring in a bar case".into()));
+                for t in ["ring", "loading"] {
+                    if top.has(t) {
+                        return Err(ConfigError(format!("{t}: a table for a ring in a bar case")));
+                    }
                 }
-                SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?)
+                (SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?), LoadingConfig::default())
             }
         };
+        let analysis = read_analysis(&top.section("analysis", &empty)?)?;
 
         let out = top.section("output", &empty)?;
         let output_interval = out.positive("interval", Dim::Time, end_time / 200.0)?;
@@ -182,6 +284,8 @@ impl Config {
             model,
             damage,
             output_interval,
+            loading,
+            analysis,
         })
     }
 
@@ -204,7 +308,7 @@ impl Config {
     pub fn build_scene(&self) -> Scene {
         match &self.scene {
             SceneSpec::Bar(b) => crate::scene::bar::build(b, &self.settings()),
-            SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings()),
+            SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings(), self.loading.radial_velocity, self.loading.spec()),
         }
     }
 
@@ -252,13 +356,125 @@ impl Config {
             SceneSpec::Ring(r) => {
                 root.insert("scene".into(), "ring".into());
                 root.insert("ring".into(), tab(r));
+                root.insert("loading".into(), toml::Value::Table(self.loading_toml()));
             }
         }
+        root.insert("analysis".into(), tab(&self.analysis));
         for (k, v) in [("material", material), ("kernel", kernel), ("time", time), ("numerics", num), ("model", model), ("damage", damage), ("output", output)] {
             root.insert(k.into(), toml::Value::Table(v));
         }
         toml::to_string(&root).expect("serialisable config")
     }
+}
+
+impl Config {
+    fn loading_toml(&self) -> toml::Table {
+        let l = &self.loading;
+        let mut t = toml::Table::new();
+        t.insert("currents".into(), l.currents.clone().into());
+        t.insert("voltage".into(), l.circuit.voltage.into());
+        t.insert("radial_velocity".into(), l.radial_velocity.into());
+        if let Some((p, _)) = &l.table {
+            let abs = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+            t.insert("table".into(), abs.display().to_string().into());
+        }
+        let mut c = toml::Table::new();
+        c.insert("capacitance".into(), l.circuit.capacitance.into());
+        c.insert("external_inductance".into(), l.circuit.external_inductance.into());
+        c.insert("primary_resistance".into(), l.circuit.primary_resistance.into());
+        t.insert("circuit".into(), toml::Value::Table(c));
+        let mut coil = toml::Table::new();
+        coil.insert("turns".into(), (l.coil.turns as i64).into());
+        coil.insert("radius".into(), l.coil.radius.into());
+        coil.insert("pitch".into(), l.coil.pitch.into());
+        coil.insert("wire_radius".into(), l.coil.wire_radius.into());
+        t.insert("coil".into(), toml::Value::Table(coil));
+        let mut cond = toml::Table::new();
+        cond.insert("resistivity".into(), l.conductor.resistivity.into());
+        cond.insert("resistivity_temp_coeff".into(), l.conductor.resistivity_temp_coeff.into());
+        cond.insert("reference_temperature".into(), l.conductor.reference_temperature.into());
+        t.insert("conductor".into(), toml::Value::Table(cond));
+        t
+    }
+}
+
+const CURRENTS: [&str; 3] = ["circuit", "table", "none"];
+
+/// `[loading]` of a ring (SPEC §8) with its `circuit`, `coil` and `conductor` sub-tables.
+fn read_loading(sec: &Section, ring: &RingSpec, base: &Path) -> Result<LoadingConfig> {
+    let d = LoadingConfig::default();
+    let empty = toml::Table::new();
+    let currents = sec.choice("currents", &CURRENTS, &d.currents)?;
+    let voltage = sec.non_negative("voltage", Dim::Voltage, 0.0)?;
+    let radial_velocity = sec.quantity("radial_velocity", Dim::Velocity, 0.0)?;
+    let table_name = sec.string("table")?;
+
+    let c = sec.section("circuit", &empty)?;
+    let circuit = Circuit {
+        capacitance: c.positive("capacitance", Dim::Capacitance, d.circuit.capacitance)?,
+        voltage,
+        external_inductance: c.non_negative("external_inductance", Dim::Inductance, d.circuit.external_inductance)?,
+        primary_resistance: c.non_negative("primary_resistance", Dim::Resistance, d.circuit.primary_resistance)?,
+    };
+    c.finish()?;
+
+    let k = sec.section("coil", &empty)?;
+    let turns = k.integer("turns", d.coil.turns)?;
+    if turns == 0 {
+        return Err(k.error("turns", &toml::Value::Integer(0), "must be at least 1"));
+    }
+    let coil = CoilSpec {
+        turns,
+        radius: k.positive("radius", Dim::Length, d.coil.radius)?,
+        pitch: k.non_negative("pitch", Dim::Length, d.coil.pitch)?,
+        wire_radius: k.positive("wire_radius", Dim::Length, d.coil.wire_radius)?,
+    };
+    let inner = ring.radius - 0.5 * ring.thickness;
+    if coil.radius + coil.wire_radius >= inner {
+        return Err(k.error(
+            "radius",
+            &coil.radius.into(),
+            &format!("the coil's turns (radius + wire_radius = {:e} m) overlap the ring (inner radius {inner:e} m)", coil.radius + coil.wire_radius),
+        ));
+    }
+    if turns > 1 && coil.pitch < 2.0 * coil.wire_radius {
+        return Err(k.error("pitch", &coil.pitch.into(), "turns overlap each other (pitch below twice the wire radius)"));
+    }
+    k.finish()?;
+
+    let e = sec.section("conductor", &empty)?;
+    let conductor = Conductor {
+        resistivity: e.positive("resistivity", Dim::Resistivity, d.conductor.resistivity)?,
+        resistivity_temp_coeff: e.non_negative("resistivity_temp_coeff", Dim::PerKelvin, d.conductor.resistivity_temp_coeff)?,
+        reference_temperature: e.positive("reference_temperature", Dim::Temperature, d.conductor.reference_temperature)?,
+    };
+    e.finish()?;
+
+    let table = match (currents.as_str(), table_name) {
+        ("table", None) => return Err(ConfigError(format!("{}: required with {} = \"table\" (a CSV t_s,I1_A,I2_A)", sec.key("table"), sec.key("currents")))),
+        ("table", Some(name)) => {
+            let path = base.join(&name);
+            let tab = CurrentTable::read(&path).map_err(|e| ConfigError(format!("{} = {name:?}: {e}", sec.key("table"))))?;
+            Some((path, tab))
+        }
+        (_, Some(name)) => return Err(sec.error("table", &name.into(), &format!("only read with {} = \"table\"", sec.key("currents")))),
+        (_, None) => None,
+    };
+    if currents == "circuit" && voltage <= 0.0 {
+        return Err(sec.error("voltage", &voltage.into(), "must be positive with currents = \"circuit\""));
+    }
+    sec.finish()?;
+    Ok(LoadingConfig { currents, radial_velocity, table, circuit, coil, conductor })
+}
+
+fn read_analysis(sec: &Section) -> Result<AnalysisConfig> {
+    let d = AnalysisConfig::default();
+    let a = AnalysisConfig {
+        neck_depth: sec.checked("neck_depth", Dim::Dimensionless, d.neck_depth, |x| x > 0.0 && x < 1.0, "must be in (0, 1)")?,
+        probe_near_distance: sec.positive("probe_near_distance", Dim::Length, d.probe_near_distance)?,
+    };
+    sec.finish()?;
+    Ok(a)
 }
 
 fn read_material(sec: &Section) -> Result<(String, Material)> {

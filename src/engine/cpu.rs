@@ -7,6 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::{Engine, Pass, State, STEP_PASSES};
+use crate::loading::{body_means, BodyLoad, BodyLoading};
 use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
 use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
@@ -32,10 +33,16 @@ pub struct CpuEngine {
     q_mat: Vec<Matrix3<f64>>,
     q_vec: Vec<Vector3<f64>>,
     wext: Vec<f64>,
+    wbody: Vec<f64>,
     active: Vec<u32>,
     kernel: Vec<KernelCorrection>,
     /// Particles failed by the last stress pass, for the fracture pass.
     newly_failed: Vec<u32>,
+    /// Particles failed since the start.
+    failures: u64,
+    /// Per body: the loading state, and what the loading pass of this step gave the force pass.
+    loading: Vec<BodyLoading>,
+    body_load: Vec<BodyLoad>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -206,9 +213,13 @@ impl CpuEngine {
             q_mat: vec![],
             q_vec: vec![],
             wext: vec![],
+            wbody: vec![],
             active: vec![],
             kernel: vec![],
             newly_failed: vec![],
+            failures: 0,
+            loading: vec![],
+            body_load: vec![BodyLoad::default(); scene.bodies.len()],
             scene: scene.clone(),
         };
         e.load(&State::initial(&scene));
@@ -262,6 +273,24 @@ impl CpuEngine {
         }
     }
 
+    /// Loading pass (SPEC §8), scenes with currents only: each body's mass-weighted mean radius, radial
+    /// velocity and temperature at the step's start, one step of its currents, and the step's Joule heating
+    /// added to every particle of the body. The body force goes to the force pass in `body_load`.
+    fn loading_pass(&mut self) {
+        let sc = self.scene.clone();
+        let Some(spec) = &sc.loading else { return };
+        for (b, body) in sc.bodies.iter().enumerate() {
+            let (u, v, mp) = (&self.u, &self.v, &self.mp);
+            let means = body_means(body.range.clone(), |i| {
+                let x = [sc.x0[i][0] + u[i].x - body.axis[0], sc.x0[i][1] + u[i].y - body.axis[1]];
+                (x, [v[i].x, v[i].y], sc.mass[i], mp[i].temp)
+            });
+            let load = self.loading[b].step(spec, &body.ring, &means, self.dt);
+            self.mp[body.range.clone()].par_iter_mut().with_min_len(CHUNK).for_each(|m| m.temp += load.joule_dtemp);
+            self.body_load[b] = load;
+        }
+    }
+
     /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
     fn deformation_pass(&mut self) {
         let topo = topology!(self);
@@ -310,6 +339,7 @@ impl CpuEngine {
             });
         let mut newly = newly.into_inner().unwrap();
         newly.sort_unstable();
+        self.failures += newly.len() as u64;
         self.newly_failed.extend(newly);
     }
 
@@ -319,13 +349,16 @@ impl CpuEngine {
         let sc = &*self.scene;
         let (dt, alpha) = (self.dt, sc.numerics.hourglass);
         let (q_mat, q_vec, u, f, youngs) = (&self.q_mat, &self.q_vec, &self.u, &self.f, &self.youngs);
+        let loaded = sc.loading.is_some();
+        let body_load = &self.body_load;
         self.acc
             .par_iter_mut()
             .zip(self.v.par_iter_mut())
             .zip(self.wext.par_iter_mut())
+            .zip(self.wbody.par_iter_mut())
             .enumerate()
             .with_min_len(CHUNK)
-            .for_each_init(Rows::default, |rows, (i, ((acc, v), wext))| {
+            .for_each_init(Rows::default, |rows, (i, (((acc, v), wext), wbody))| {
                 let mut force = Vector3::zeros();
                 let (qmi, qvi) = (q_mat[i], q_vec[i]);
                 for (j, w, gw) in topo.pairs(i, rows) {
@@ -344,7 +377,15 @@ impl CpuEngine {
                     force += fij;
                 }
                 *acc = force * (sc.volume[i] / sc.mass[i]);
+                let mut body = Vector3::zeros();
+                if loaded {
+                    body = body_force(sc, body_load, i, &u[i]);
+                    *acc += body;
+                }
                 let v_pred = *v + *acc * dt;
+                if loaded {
+                    *wbody += sc.mass[i] * dt * body.dot(&((*v + v_pred) * 0.5));
+                }
                 match sc.prescribed[i] {
                     Some(vb) => {
                         let vb = v3(&vb);
@@ -386,6 +427,19 @@ impl CpuEngine {
     }
 }
 
+/// The body force per unit mass on particle `i` (SPEC §8): `b_r` of its body along its current radial
+/// direction less the body's mean radial direction (so the force is self-balanced).
+fn body_force(sc: &Scene, body_load: &[BodyLoad], i: usize, u: &Vector3<f64>) -> Vector3<f64> {
+    let b = sc.body[i] as usize;
+    let (load, axis) = (&body_load[b], sc.bodies[b].axis);
+    let (x, y) = (sc.x0[i][0] + u.x - axis[0], sc.x0[i][1] + u.y - axis[1]);
+    let r = (x * x + y * y).sqrt();
+    if r == 0.0 {
+        return Vector3::zeros();
+    }
+    Vector3::new(x / r - load.mean_er[0], y / r - load.mean_er[1], 0.0) * load.force_per_mass
+}
+
 impl Engine for CpuEngine {
     fn name(&self) -> &'static str {
         "cpu"
@@ -419,6 +473,9 @@ impl Engine for CpuEngine {
             })
             .collect();
         self.wext = st.wext.clone();
+        self.wbody = st.wbody.clone();
+        self.loading = st.loading.clone();
+        self.failures = st.failed.iter().filter(|&&f| f).count() as u64;
         self.active = st.active.clone();
         if st.kernel.is_empty() {
             self.kernel_pass();
@@ -445,6 +502,18 @@ impl Engine for CpuEngine {
         self.kernel.iter().filter(|k| k.fallback).count()
     }
 
+    fn loading(&mut self) -> Vec<BodyLoading> {
+        self.loading.clone()
+    }
+
+    fn failures(&mut self) -> u64 {
+        self.failures
+    }
+
+    fn active_pairs(&mut self) -> Vec<u32> {
+        self.active.clone()
+    }
+
     fn snapshot(&mut self) -> State {
         let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         State {
@@ -465,9 +534,11 @@ impl Engine for CpuEngine {
             wp: self.mp.iter().map(|m| m.wp).collect(),
             epdot: self.mp.iter().map(|m| m.epdot).collect(),
             wext: self.wext.clone(),
+            wbody: self.wbody.clone(),
             failed: self.mp.iter().map(|m| m.failed).collect(),
             active: self.active.clone(),
             kernel: self.kernel.clone(),
+            loading: self.loading.clone(),
         }
     }
 
@@ -489,6 +560,7 @@ impl Engine for CpuEngine {
     fn run_pass(&mut self, pass: Pass) {
         match pass {
             Pass::Kernel => self.kernel_pass(),
+            Pass::Loading => self.loading_pass(),
             Pass::Deformation => self.deformation_pass(),
             Pass::Stress => self.stress_pass(),
             Pass::Fracture => self.fracture_pass(),

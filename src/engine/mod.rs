@@ -1,15 +1,18 @@
 //! Engines run a scene's pass list. Both hold the whole state on their side (host memory for `cpu`, storage
 //! buffers for `gpu`) and hand back a [`State`] only when asked.
 //!
-//! One step is `deformation -> stress -> [fracture] -> force -> position` (SPEC §2-§7), with `kernel` (the per-particle
+//! One step is `[loading] -> deformation -> stress -> [fracture] -> force -> position` (SPEC §2-§8), with `kernel` (the per-particle
 //! normalisation, SPEC §1) run once at start and again only for particles whose pairs changed.
-//! Time levels: a step starts from `u^n`, `v^{n-1/2}`, `sigma^{n-1}`; `deformation` gives `F^n` and
+//! Time levels: a step starts from `u^n`, `v^{n-1/2}`, `sigma^{n-1}`; `loading` (ring scenes with currents)
+//! reduces each body to its mean radius, radial velocity and temperature, takes the body force of the currents
+//! at `t^n`, advances the currents to `t^{n+1}` and adds the step's Joule heating; `deformation` gives `F^n` and
 //! `Fdot^{n-1/2}`; `stress` gives `sigma^n`; `force` gives `a^n` and `v^{n+1/2}` (prescribed velocities
 //! applied after the update); `position` gives `u^{n+1} = u^n + dt v_hat^{n+1/2}` (XSPH).
 
 pub mod cpu;
 pub mod gpu;
 
+use crate::loading::BodyLoading;
 use crate::physics::kernel::KernelCorrection;
 use crate::scene::Scene;
 
@@ -18,6 +21,8 @@ use crate::scene::Scene;
 pub enum Pass {
     /// Per-particle kernel normalisation/correction (SPEC §1).
     Kernel,
+    /// Per-body reduction, currents, body force and Joule heating (SPEC §8); only in scenes with currents.
+    Loading,
     /// `F`, `Fdot` (SPEC §2).
     Deformation,
     /// Stress, plastic strain, damage, temperature, energy (SPEC §5, §6); also forms `Q = P L`, `q = P c`.
@@ -31,7 +36,7 @@ pub enum Pass {
     Position,
 }
 
-pub const STEP_PASSES: [Pass; 5] = [Pass::Deformation, Pass::Stress, Pass::Fracture, Pass::Force, Pass::Position];
+pub const STEP_PASSES: [Pass; 6] = [Pass::Loading, Pass::Deformation, Pass::Stress, Pass::Fracture, Pass::Force, Pass::Position];
 
 /// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
 /// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.
@@ -66,13 +71,17 @@ pub struct State {
     pub wp: Vec<f64>,
     /// Effective strain rate of the last stress pass [1/s].
     pub epdot: Vec<f64>,
-    /// Work done on the particle by prescribed velocities and body forces [J].
+    /// Work done on the particle by prescribed velocities [J].
     pub wext: Vec<f64>,
+    /// Work done on the particle by the body force [J].
+    pub wbody: Vec<f64>,
     pub failed: Vec<bool>,
     /// One bit per CSR pair (bit `k % 32` of word `k / 32`): 1 while the pair is active (SPEC §7).
     pub active: Vec<u32>,
     /// Per-particle kernel normalisation (SPEC §1), derived from `active`.
     pub kernel: Vec<KernelCorrection>,
+    /// The loading of each body (empty without currents), at the state's time.
+    pub loading: Vec<BodyLoading>,
 }
 
 impl State {
@@ -104,9 +113,14 @@ impl State {
             wp: vec![0.0; n],
             epdot: vec![0.0; n],
             wext: vec![0.0; n],
+            wbody: vec![0.0; n],
             failed: vec![false; n],
             active,
             kernel: Vec::new(),
+            loading: match &scene.loading {
+                Some(spec) => scene.bodies.iter().map(|b| BodyLoading::initial(spec, &b.ring, scene.mat(b.range.start).t_room)).collect(),
+                None => Vec::new(),
+            },
         }
     }
 
@@ -145,6 +159,22 @@ pub trait Engine {
     /// left empty where the engine can skip it (the 366k bar's kernels are 40 MB of host memory).
     fn observe(&mut self) -> State {
         self.snapshot()
+    }
+    /// The loading of each body at the current time (empty without currents).
+    fn loading(&mut self) -> Vec<BodyLoading> {
+        self.observe().loading
+    }
+    /// How many particles have failed since the start (cheap: for detecting new cuts when they happen).
+    fn failures(&mut self) -> u64 {
+        self.observe().failed.iter().filter(|&&f| f).count() as u64
+    }
+    /// The active-pair bits (as `State::active`).
+    fn active_pairs(&mut self) -> Vec<u32> {
+        self.observe().active
+    }
+    /// Steps the run loop should advance between checks for new failures (the engine's natural batch).
+    fn check_every(&self) -> u64 {
+        1
     }
     /// How many particles' `corrected` kernel fell back to `shepard` (SPEC §7).
     fn kernel_fallbacks(&mut self) -> usize {

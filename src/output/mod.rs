@@ -36,12 +36,37 @@ pub struct Summary {
     pub message: Option<String>,
     /// Particles whose `corrected` kernel fell back to `shepard` (SPEC §7).
     pub kernel_fallbacks: usize,
-    /// First time some section is crossed by no active pair (snapshot resolution, `output.interval`).
+    /// First time some section is crossed by no active pair, detected when failures happen (SPEC §11).
     pub first_fracture_time_s: Option<f64>,
     /// Where: the cut sections at that time (bar: `x` [m]; ring: angle [rad]).
     pub first_fracture_at: Vec<f64>,
+    /// Resolution of `first_fracture_time_s`: the steps between failure checks times `dt` [s].
+    pub first_fracture_resolution_s: f64,
     pub fragments: usize,
     pub failed_particles: usize,
+    /// Necks of the final cross-section profile (SPEC §11), fractured ones included.
+    pub necks: usize,
+    /// Where (bar: `x` [m]; ring: reference angle [rad]).
+    pub neck_at: Vec<f64>,
+    /// Rings only: the loading and probe measurements.
+    #[serde(flatten)]
+    pub ring: Option<RingSummary>,
+}
+
+/// The ring measurements of summary.json (SPEC §8, §11).
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct RingSummary {
+    /// Mean radial velocity at 40 us (interpolated between the steps around it); null if the run ended before.
+    pub radial_velocity_40us_m_s: Option<f64>,
+    pub mean_temperature_40us_K: Option<f64>,
+    /// Largest coil and ring currents over every step [A].
+    pub peak_I1_A: f64,
+    pub peak_I2_A: f64,
+    /// Highest particle temperature at any output row [K].
+    pub max_temperature_K: f64,
+    /// Reference angles of the bins of `probe_neck_ep`, `probe_near_ep`, `probe_opposite_ep` [rad].
+    pub probe_angles_rad: [f64; 3],
 }
 
 /// series.csv, streamed to a hidden partial file and renamed into place by [`Series::finish`].

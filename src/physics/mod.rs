@@ -1,5 +1,6 @@
 //! The f64 reference physics: pure functions of one particle or pair, one module per law.
 pub mod damage;
+pub mod em;
 pub mod fracture;
 pub mod kernel;
 pub mod kinematics;

@@ -67,6 +67,8 @@ pub fn build(spec: &BarSpec, set: &Settings) -> Scene {
         v0: Vec::with_capacity(n),
         prescribed: Vec::with_capacity(n),
         probes: Probes::default(),
+        ring_area0: 0.0,
+        loading: None,
     };
     // Order: x slowest, so that neighbours in the CSR sit close in memory.
     for i in 0..nx {

@@ -5,6 +5,7 @@ pub mod bar;
 pub mod neighbours;
 pub mod ring;
 
+use crate::loading::{LoadingSpec, RingGeometry};
 use crate::physics::damage::DamageParams;
 use crate::physics::kernel::KernelMode;
 use crate::physics::material::Material;
@@ -48,6 +49,17 @@ pub struct Numerics {
     pub cfl: f64,
 }
 
+/// One body of a scene: a contiguous range of particles that share no pair with any other body, with its
+/// own loading state and measurements (several rings may share one scene).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    pub range: std::ops::Range<usize>,
+    /// Axis `(x, y)` about which the body's cylindrical radius is measured [m].
+    pub axis: [f64; 2],
+    /// The ring as the circuit sees it (rings; for bars its radius and section are zero).
+    pub ring: RingGeometry,
+}
+
 #[derive(Clone, Debug)]
 pub struct Scene {
     pub name: String,
@@ -77,6 +89,10 @@ pub struct Scene {
     pub probes: Probes,
     /// Simulated time [s].
     pub end_time: f64,
+    /// The bodies, in particle order (`body[i]` indexes this).
+    pub bodies: Vec<Body>,
+    /// Electromagnetic loading of every ring body (SPEC §8); `None` for bars and unloaded rings.
+    pub loading: Option<LoadingSpec>,
 }
 
 impl Scene {
@@ -145,6 +161,9 @@ pub(crate) struct Layout {
     pub v0: Vec<[f64; 3]>,
     pub prescribed: Vec<Option<[f64; 3]>>,
     pub probes: Probes,
+    /// Ring: reference section `A0` (for the circuit); zero for bars.
+    pub ring_area0: f64,
+    pub loading: Option<LoadingSpec>,
 }
 
 impl Scene {
@@ -159,6 +178,10 @@ impl Scene {
             vec![0.0; n]
         };
         let volume = layout.material.iter().map(|&m| layout.mass / layout.materials[m as usize].density).collect();
+        let total_mass = layout.mass * n as f64;
+        let r0 = if n == 0 { 0.0 } else { layout.x0.iter().map(|x| (x[0] * x[0] + x[1] * x[1]).sqrt()).sum::<f64>() / n as f64 };
+        let ring = RingGeometry { r0, area0: layout.ring_area0, mass: total_mass, cp: layout.materials[0].cp };
+        let bodies = vec![Body { range: 0..n, axis: [0.0, 0.0], ring }];
         Scene {
             name: set.name.clone(),
             kind,
@@ -184,6 +207,8 @@ impl Scene {
             pairs,
             probes: layout.probes,
             end_time: set.end_time,
+            bodies,
+            loading: layout.loading,
         }
     }
 }

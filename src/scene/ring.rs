@@ -5,6 +5,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::bar::cells;
+use crate::loading::LoadingSpec;
 use super::{Layout, Probes, Scene, SceneKind, Settings};
 
 /// Ring geometry (config table `[ring]`, SI).
@@ -49,18 +50,28 @@ pub fn layout(spec: &RingSpec, seed: u64) -> Vec<[f64; 3]> {
     x
 }
 
-/// The ring at rest with equal particle masses `rho0 * (total volume) / N` (SPEC §9).
-pub fn build(spec: &RingSpec, set: &Settings) -> Scene {
+/// The ring with equal particle masses `rho0 * (total volume) / N` (SPEC §9), moving outward at the uniform
+/// radial velocity `radial_velocity`, driven by `loading` where it has currents (SPEC §8).
+pub fn build(spec: &RingSpec, set: &Settings, radial_velocity: f64, loading: Option<LoadingSpec>) -> Scene {
     let x0 = layout(spec, set.damage.seed);
     let n = x0.len();
     let volume = std::f64::consts::TAU * spec.radius * spec.thickness * spec.height;
+    let v0 = x0
+        .iter()
+        .map(|x| {
+            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            [radial_velocity * x[0] / r, radial_velocity * x[1] / r, 0.0]
+        })
+        .collect();
     let layout = Layout {
         mass: set.material.density * volume / n as f64,
         material: vec![0; n],
         materials: vec![set.material],
-        v0: vec![[0.0; 3]; n],
+        v0,
         prescribed: vec![None; n],
         probes: Probes::default(),
+        ring_area0: spec.thickness * spec.height,
+        loading,
         x0,
     };
     Scene::assemble(SceneKind::Ring { radius: spec.radius }, spec.dx, layout, set)

@@ -114,9 +114,9 @@ impl RunOutput {
 
 /// Runs a shipped case with overrides on one engine into a scratch directory (removed afterwards).
 pub fn run_case(case: &str, sets: &[&str], engine: ringsph::engine::EngineKind, steps: Option<u64>, tag: &str) -> RunOutput {
-    use ringsph::config::{case_path, Config};
+    use ringsph::config::Config;
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let cfg = Config::load(&case_path(case).unwrap(), &sets).unwrap();
+    let cfg = Config::shipped(case, &sets).unwrap();
     let out = std::env::temp_dir().join(format!("ringsph-test-{}-{case}-{tag}", std::process::id()));
     let opts = ringsph::run::RunOptions { engine, out: out.clone(), steps, quiet: true };
     let summary = ringsph::run::run(&cfg, &opts).unwrap();

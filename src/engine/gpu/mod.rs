@@ -47,6 +47,9 @@ impl GpuEngine {
     /// Opens the adapter (`WGPU_BACKEND` etc. respected), uploads the scene and its initial state, and runs
     /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
     pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
+        if scene.loading.is_some() {
+            return Err("the gpu engine does not run electromagnetic loading yet".into());
+        }
         let gpu = device::open()?;
         let params = Params::new(&scene, 0.0);
         let buffers = Buffers::new(&gpu, &scene, &params)?;
@@ -103,6 +106,7 @@ impl GpuEngine {
         let n = self.n();
         match pass {
             Pass::Kernel => self.kernel.record(enc, n),
+            Pass::Loading => {}
             Pass::Deformation => self.deformation.record(enc, n),
             Pass::Stress => self.stress.record(enc, n),
             Pass::Fracture => {

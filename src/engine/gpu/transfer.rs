@@ -54,7 +54,7 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     up.items(&b.scal, n, |i| {
         [st.ep[i] as f32, st.d[i] as f32, (st.temp[i] - scene.mat(i).t_room) as f32, st.e[i] as f32]
     });
-    up.items(&b.scal2, n, |i| [st.wp[i] as f32, st.epdot[i] as f32, st.wext[i] as f32, 0.0]);
+    up.items(&b.scal2, n, |i| [st.wp[i] as f32, st.epdot[i] as f32, st.wext[i] as f32, st.wbody[i] as f32]);
     up.items(&b.flags, n, |i| particle_flags(scene, i, st.failed[i]));
     up.bytes(&b.active, 0, bytemuck::cast_slice(&st.active));
     let with_kernel = !st.kernel.is_empty();
@@ -117,8 +117,10 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         wp: vec![0.0; n],
         epdot: vec![0.0; n],
         wext: vec![0.0; n],
+        wbody: vec![0.0; n],
         failed: vec![false; n],
         active: vec![0; scene.pairs.len().div_ceil(32)],
+        loading: Vec::new(),
         kernel: if with_kernel {
             vec![KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false }; n]
         } else {
@@ -161,6 +163,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         st.wp[i] = x[0] as f64;
         st.epdot[i] = x[1] as f64;
         st.wext[i] = x[2] as f64;
+        st.wbody[i] = x[3] as f64;
     });
     rb.items(gpu, &b.flags, n, |i, x: u32| st.failed[i] = x & FLAG_FAILED != 0);
     let words = st.active.len();
