@@ -3,10 +3,12 @@
 //! Data flows one way: `config` -> `scene` -> `engine` -> `State` -> `analysis` -> `output`.
 pub mod analysis;
 pub mod bench;
+pub mod calibrate;
 pub mod config;
 pub mod engine;
 pub mod loading;
 pub mod output;
 pub mod physics;
+pub mod ring1d;
 pub mod run;
 pub mod scene;

@@ -56,6 +56,28 @@ enum Command {
         #[arg(long, default_value_t = 50)]
         steps: u64,
     },
+    /// Fit the circuit to the published expansion speeds (80 m/s at 5 kV, 200 m/s at 8 kV, at 40 us) with
+    /// the 1-D ring model, starting from a ring case's circuit; prints the fit and the 1-D predictions
+    Calibrate {
+        /// The ring case whose ring, material, model, coil and conductor are used, and whose circuit is the start
+        #[arg(long, default_value = "5kv", conflicts_with = "config")]
+        case: String,
+        /// A ring case file instead
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a field of the case: dotted.key=value (repeatable)
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The free parameters ([loading] keys), comma-separated
+        #[arg(long, value_delimiter = ',', default_value = "circuit.capacitance,circuit.external_inductance")]
+        free: Vec<String>,
+        /// Rewrite the calibrated block of DIR/{5,6,7,8}kv.toml with the fitted circuit (e.g. --write configs)
+        #[arg(long, value_name = "DIR")]
+        write: Option<PathBuf>,
+        /// Start from the case's own circuit and coil instead of shared/data/circuit-start.toml's
+        #[arg(long)]
+        start_from_case: bool,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -100,6 +122,37 @@ fn main() -> ExitCode {
                     println!("{report}");
                     ExitCode::SUCCESS
                 }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Some(Command::Calibrate { case, config, set, free, write, start_from_case }) => {
+            let cfg = match &config {
+                Some(p) => Config::load(p, &set),
+                None => Config::shipped(&case, &set),
+            };
+            let cfg = match cfg {
+                Ok(c) if start_from_case => c,
+                Ok(c) => ringsph::calibrate::with_circuit_start(&c),
+                Err(e) => return config_error(e),
+            };
+            let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+            match ringsph::calibrate::calibrate(&cfg, &free, &ringsph::calibrate::TARGETS).and_then(|cal| {
+                let report = ringsph::calibrate::report(&cal, &command)?;
+                println!("{report}");
+                if let Some(dir) = &write {
+                    for name in ringsph::calibrate::WRITTEN_CASES {
+                        let path = dir.join(format!("{name}.toml"));
+                        ringsph::calibrate::write_block(&path, &cal, &command)?;
+                        println!("wrote {}", path.display());
+                    }
+                }
+                Ok(())
+            }) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) if e.starts_with("calibrate: --free") => config_error(ConfigError(e)),
                 Err(e) => {
                     eprintln!("error: {e}");
                     ExitCode::FAILURE

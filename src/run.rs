@@ -103,12 +103,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let every = ((cfg.output_interval / dt).round() as u64).max(1);
     let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
 
+    // series.csv grows in a partial file during the run (rings: without the probe columns, which are chosen
+    // after it) and is replaced by the complete file at the end.
+    let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut ep_rows: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut ledger = EnergyLedger::default();
     let intact = crate::analysis::fracture::fragments(&scene, &state.active, 0.01);
     let mut row = series_row(&scene, &state, intact);
     rows.push(row.values(&scene, ledger.add(&row)));
+    series.row(rows.last().unwrap()).map_err(io)?;
     let mut max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if is_ring {
         ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
@@ -168,6 +172,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         next_row = done + chunk;
         row = series_row(&scene, &state, intact);
         rows.push(row.values(&scene, ledger.add(&row)));
+        series.row(rows.last().unwrap()).map_err(io)?;
         max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
         if is_ring {
             ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
@@ -224,11 +229,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             probe_angles_rad: probes.map(|b| bins.centre[b]),
         });
     }
-    let mut series = Series::create(&opts.out, &header).map_err(io)?;
-    for r in &rows {
-        series.row(r).map_err(io)?;
+    if is_ring {
+        series.replace(&header, &rows).map_err(io)?;
+    } else {
+        series.finish().map_err(io)?;
     }
-    series.finish().map_err(io)?;
     drop(state);
     let summary = Summary {
         case: cfg.case.clone(),

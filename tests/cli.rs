@@ -152,3 +152,53 @@ fn ctrl_c_ends_a_run_as_interrupted_with_complete_outputs() {
     assert!(!partial.exists());
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+#[test]
+fn ring_loading_errors_exit_2_naming_the_key_or_the_file_and_line() {
+    fails_naming(&["--case", "7kv", "--set", "loading.coil.radius=\"15.3 mm\""], "loading.coil.radius = \"15.3 mm\": the coil's turns");
+    fails_naming(&["--case", "7kv", "--set", "loading.circuit.capacitance=0"], "loading.circuit.capacitance = 0: must be positive");
+    fails_naming(&["--case", "7kv", "--set", "loading.voltage=\"-7 kV\""], "loading.voltage = \"-7 kV\": must not be negative");
+    fails_naming(&["--case", "7kv", "--set", "loading.currents=table"], "loading.table: required with loading.currents = \"table\"");
+    fails_naming(&["--case", "7kv", "--set", "loading.currents=plasma"], "loading.currents = \"plasma\"");
+    fails_naming(&["--case", "bar-5k", "--set", "loading.voltage=\"7 kV\""], "loading: a table for a ring in a bar case");
+    let dir = scratch("tables");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text, named) in [
+        ("unsorted.csv", "t_s,I1_A,I2_A\n0,0,0\n2e-6,1,1\n1e-6,2,2\n", "unsorted.csv:4: t_s = 0.000001: not after"),
+        ("nan.csv", "t_s,I1_A,I2_A\n0,0,0\n1e-6,NaN,1\n", "nan.csv:3: I1_A = NaN: not finite"),
+        ("column.csv", "t_s,I1_A\n0,0\n1e-6,1\n", "column.csv:1: no column I2_A"),
+        ("negative.csv", "t_s,I1_A,I2_A\n-1e-6,0,0\n1e-6,1,1\n", "negative.csv:2: t_s = -0.000001: negative time"),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let table = format!("loading.table={:?}", path.display().to_string());
+        fails_naming(&["--case", "7kv", "--set", "loading.currents=table", "--set", &table], named);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shipped_cases_run_from_any_directory_and_a_short_ring_reports_null_velocity() {
+    let out_dir = scratch("ring-anywhere");
+    let out = cli()
+        .current_dir(std::env::temp_dir())
+        .args(["--case", "7kv", "--engine", "cpu", "--quiet", "--end-time", "0.05 us", "--set", "ring.dx=\"0.25 mm\"", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
+    for key in ["radial_velocity_40us_m_s", "first_fracture_time_s", "first_fracture_at", "fragments", "necks", "peak_I1_A", "peak_I2_A", "max_temperature_K", "mean_temperature_40us_K"] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert!(summary["radial_velocity_40us_m_s"].is_null(), "a ring that never reaches 40 us reports null");
+    assert!(summary["peak_I1_A"].as_f64().unwrap() > 0.0);
+    let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
+    let header = series.lines().next().unwrap();
+    for col in ["mean_radius_m", "radial_velocity_m_s", "I1_A", "I2_A", "mean_temperature_K", "body_force_work_J", "probe_neck_ep", "probe_near_ep", "probe_opposite_ep"] {
+        assert!(header.split(',').any(|c| c == col), "series.csv lacks {col}");
+    }
+    assert!(out_dir.join("ep_bins.csv").exists());
+    assert!(!out_dir.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
+    let _ = std::fs::remove_dir_all(&out_dir);
+}

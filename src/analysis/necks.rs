@@ -14,7 +14,8 @@
 //! * **Close necks.** Two minima are two necks only if the ridge between them rises at least `min_depth`
 //!   (relative) above the shallower one; otherwise the shallower is a notch in the flank of the deeper and
 //!   only the deeper counts. This is what prominence gives: the walk from the shallower minimum towards the
-//!   deeper one stops inside the deeper dip, so its maximum on that side is the ridge.
+//!   deeper one stops inside the deeper dip, so its maximum on that side is the ridge. Exact ties between
+//!   two minima are broken by position so that the same holds for them (see [`neck_depths`]).
 //! * **Empty bins** (no particle's reference angle falls in them; possible on the ring since the circles hold
 //!   different particle counts, though the default ring has none): their `area`, `area_ratio` and `ep_mean`
 //!   are linearly interpolated between the nearest non-empty bins on either side (the mean of the two
@@ -29,7 +30,7 @@
 //!   the deepest neck); they still count in `ep_mean`, and in the bin's position only when the bin has no
 //!   intact particle left.
 
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 use crate::engine::State;
 use crate::scene::bar::cells;
@@ -158,15 +159,18 @@ fn fill_gaps(v: &mut [f64], present: &[bool], periodic: bool) {
 
 /// The cross-section profile of a state over `bins` (SPEC §11).
 ///
-/// Current length of a bin: ring, `r_b (width + wrap(dth_{b+1} - dth_{b-1}) / 2)` with `r_b` the mean current
-/// radius of the bin's particles and `dth_b` the circular mean of their angular offsets `theta - Theta`
-/// (circular, and the difference wrapped, so a rigid rotation of any size changes nothing); bar,
-/// `width + (ux_{b+1} - ux_{b-1}) / 2` with `ux_b` the mean `x` displacement of slab `b`, one-sided at the
-/// ends. The neighbours are the nearest non-empty bins (the difference divided by their distance in bins
-/// accordingly). A bin's positions come from its intact particles, or from all of them when all failed. The
-/// length is kept above `1e-3` of the bin's reference length (only a folded, unphysical state gets there).
-/// The reference area uses the same formula with zero displacement over all of the bin's particles.
-/// Empty bins: see the module notes.
+/// Current length of a bin: ring, `r_b width (1 + wrap(dth_{b+1} - dth_{b-1}) / (Th_{b+1} - Th_{b-1}))` with
+/// `r_b` the mean current radius of the bin's particles, `dth_b` the circular mean of their angular offsets
+/// `theta - Theta` (circular, and the difference wrapped, so a rigid rotation of any size changes nothing) and
+/// `Th_b` the mean reference angle of the same particles; bar, `width (1 + (ux_{b+1} - ux_{b-1}) /
+/// (X_{b+1} - X_{b-1}))` with `ux_b` the mean `x` displacement and `X_b` the mean reference `x` of slab `b`,
+/// one-sided at the ends. This is `r_b (width + (dth_{b+1} - dth_{b-1}) / 2)` when the particles of a bin sit
+/// at its centre on average (the bar's lattice); on the ring, dividing by the actual separation of the means
+/// makes a uniform hoop stretch come out exact despite the per-bin scatter of particle angles (else an error
+/// of ~1e-4 of the stretch's departure from 1). The neighbours are the nearest non-empty bins. A bin's
+/// positions come from its intact particles, or from all of them when all failed. The length is kept above
+/// `1e-3` of the bin's reference length (only a folded, unphysical state gets there). The reference area uses
+/// the same formula with zero displacement over all of the bin's particles. Empty bins: see the module notes.
 pub fn profile(scene: &Scene, st: &State, bins: &Bins) -> Profile {
     let n = scene.len();
     assert_eq!(st.len(), n, "state and scene differ in particle count");
@@ -232,7 +236,7 @@ pub fn profile(scene: &Scene, st: &State, bins: &Bins) -> Profile {
                 let d = geo[r].1 - geo[l].1;
                 let d = if ring { wrap_to_pi(d) } else { d };
                 // The neighbours' reference separation: (dl + dr) widths, corrected by where their particles
-                // sit in them (>= (dl + dr - 1) widths, as bins are disjoint).
+                // sit in them (positive: bins are disjoint).
                 d / (w * (dl + dr) as f64 + geo[r].2 - geo[l].2) + 1.0
             }
             _ => 1.0,
@@ -258,9 +262,14 @@ pub fn profile(scene: &Scene, st: &State, bins: &Bins) -> Profile {
 /// `reference = min(maxL, maxR)`, `depth = (reference - v) / reference`. The global minimum of a periodic
 /// profile therefore has the global maximum as reference. A plateau (a run of equal values, across the seam
 /// too when periodic) is one minimum, reported at its middle bin (the left of the two middle bins when its
-/// length is even). The ends of a non-periodic profile are never minima (not bracketed, see the module notes).
-/// A constant profile has none. The profile is meant to be positive (areas); a minimum whose reference is not
-/// positive is left out. Non-finite values are never minima. Cost: O(n) per minimum.
+/// length is even). Exact ties between separate minima are broken by position: an equal value earlier in the
+/// profile (periodic: in the order of its runs, which starts at the first bin whose value differs from the one
+/// before it) counts as lower, so two equal minima behave like a deeper and a shallower one — the later of
+/// them is a neck only if the ridge between them passes the depth test (else both would take the full depth
+/// however low the ridge; the close-necks rule of the module notes). The ends of a non-periodic profile are
+/// never minima (not bracketed, see the module notes). A constant profile has none. The profile is meant to
+/// be positive (areas); a minimum whose reference is not positive is left out. Non-finite values are never
+/// minima. Cost: O(n) per minimum.
 pub fn neck_depths(profile: &[f64], periodic: bool) -> Vec<(usize, f64)> {
     let n = profile.len();
     if n < 3 {
@@ -303,7 +312,8 @@ pub fn neck_depths(profile: &[f64], periodic: bool) -> Vec<(usize, f64)> {
             let (mut hi, mut q) = (f64::NEG_INFINITY, j);
             for _ in 0..m - 1 {
                 match step(q, dir) {
-                    Some(next) if runs[next].2 >= v => {
+                    // Ties: an equal minimum earlier in run order counts as lower (see above).
+                    Some(next) if runs[next].2 > v || (runs[next].2 == v && next > j) => {
                         q = next;
                         hi = hi.max(runs[q].2);
                     }
@@ -332,6 +342,7 @@ pub fn find_necks(profile: &[f64], min_depth: f64, periodic: bool) -> Vec<usize>
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+    use std::f64::consts::PI;
     use rand_chacha::ChaCha8Rng;
 
     // ---------- synthetic profiles ----------
@@ -395,6 +406,7 @@ mod tests {
         // (centre, depth, FWHM): 15..40% deep, 3..10 bins wide.
         let common = [(60.0, 0.15, 3.0), (150.0, 0.40, 10.0), (255.0, 0.25, 6.0), (520.0, 0.30, 8.0), (650.0, 0.20, 4.0)];
         // Layout A: a neck at bin 0; layout B: one at bin 777 (2 bins from 0, so never both in one profile).
+        let (mut shallowest_neck, mut deepest_other) = (f64::MAX, 0.0f64);
         for (seam, seam_dip) in [(0usize, (0.0, 0.35, 5.0)), (777, (777.0, 0.25, 10.0))] {
             for seed in 0..40 {
                 let mut dips = common.to_vec();
@@ -405,8 +417,16 @@ mod tests {
                 let expected = [seam, 60, 150, 255, 380, 440, 452, 520, 650];
                 let found = find_necks(&p, DEFAULT_MIN_DEPTH, true);
                 assert_match(&found, &expected, 2, M, &format!("seam {seam}, seed {seed}"));
+                for (k, d) in neck_depths(&p, true) {
+                    if found.contains(&k) {
+                        shallowest_neck = shallowest_neck.min(d);
+                    } else {
+                        deepest_other = deepest_other.max(d);
+                    }
+                }
             }
         }
+        eprintln!("planted: ridges {one:.4} / {two:.4}; shallowest neck found {shallowest_neck:.4}, deepest other minimum {deepest_other:.4}");
         // The seam bins themselves, and a profile rotated so that the neck lies in bin M-1 and bin 0 equally.
         let mut p = vec![1.0; M];
         p[M - 1] = 0.5;
@@ -424,9 +444,24 @@ mod tests {
             let found = find_necks(&p, 0.1, true);
             assert_eq!(found.len(), count, "sep {sep}: {d:?}");
             assert_eq!(found[0], 400);
-            // The deeper is the global minimum: its reference is the global maximum, depth 35%.
+            // The deeper is the global minimum: its reference is the global maximum (1 less a far tail).
             let deep = d.iter().find(|&&(k, _)| k == 400).unwrap().1;
-            assert!((deep - 0.35).abs() < 2e-3, "{deep}");
+            assert!((deep - (1.0 - p[400])).abs() < 1e-9, "{deep} vs {}", 1.0 - p[400]);
+        }
+    }
+
+    #[test]
+    fn equal_minima_are_one_neck_unless_the_ridge_is_high() {
+        for periodic in [false, true] {
+            for (ridge, expected) in [(0.63, vec![40usize]), (0.8, vec![40, 60])] {
+                let mut p = vec![1.0; 100];
+                p[35..66].fill(ridge);
+                p[40] = 0.6;
+                p[60] = 0.6;
+                let d = neck_depths(&p, periodic);
+                assert_eq!(find_necks(&p, 0.1, periodic), expected, "ridge {ridge}, periodic {periodic}: {d:?}");
+                assert!((d[0].1 - 0.4).abs() < 1e-12, "{d:?}");
+            }
         }
     }
 
@@ -453,6 +488,7 @@ mod tests {
         }
         // Uniform noise in [-1%, 1%] cannot make a minimum deeper than (1.01 - 0.99) / 1.01.
         assert!(worst > 0.015 && worst < 0.0199, "deepest noise minimum {worst}");
+        eprintln!("uniform noise: deepest minimum {worst:.4}");
         for periodic in [true, false] {
             assert!(neck_depths(&[0.7; M], periodic).is_empty());
             assert!(neck_depths(&[], periodic).is_empty());
@@ -482,9 +518,11 @@ mod tests {
         // Half dips centred on the ends, and a ramp down to the end: the end bins are not necks on a bar...
         let mut p = synth(n, &[(0.0, 0.3, 6.0), (175.0, 0.3, 6.0)], 0.0, 0, false);
         assert!(find_necks(&p, 0.1, false).is_empty(), "{:?}", neck_depths(&p, false));
-        // ... but the same values closed into a ring are one neck across the seam.
+        // ... but the same values closed into a ring are one neck across the seam (a plateau of bins 175 and 0,
+        // reported at its left middle).
         let d = neck_depths(&p, true);
-        assert_eq!(find_necks(&p, 0.1, true), vec![0], "{d:?}");
+        assert_eq!(p[0], p[n - 1]);
+        assert_eq!(find_necks(&p, 0.1, true), vec![n - 1], "{d:?}");
         p = (0..n).map(|k| if k > 170 { 1.0 - 0.06 * (k - 170) as f64 } else { 1.0 }).collect();
         assert!(neck_depths(&p, false).is_empty());
         // An end lower than its neighbour is still not a minimum, however deep.
@@ -564,6 +602,7 @@ mod tests {
         let (lo, hi) = (per.iter().min().unwrap(), per.iter().max().unwrap());
         assert!(*lo > 0, "empty bin in the default ring");
         assert!((28..=36).contains(lo) && (28..=36).contains(hi), "{lo}..{hi} particles per bin");
+        eprintln!("ring bins: {} bins, {lo}..{hi} particles per bin", b.count);
         // Removing exactly the pairs between bins 194 and 195 cuts the ring at the plane between them.
         let signed = |k: u32| ((k as i64 - 195 + b.count as i64 / 2).rem_euclid(b.count as i64)) - b.count as i64 / 2;
         let mut st = State::initial(&scene);
@@ -575,7 +614,7 @@ mod tests {
                 }
             }
         }
-        let cuts = crate::analysis::fracture::cut_sections(&scene, &st);
+        let cuts = crate::analysis::fracture::cut_sections(&scene, &st.active);
         assert_eq!(cuts.len(), 1, "{cuts:?}");
         assert!((cuts[0] - (b.centre[194] + 0.5 * b.width)).abs() < 1e-12, "{} vs {}", cuts[0], b.centre[194] + 0.5 * b.width);
     }
@@ -615,7 +654,7 @@ mod tests {
             let off = (0..b.count).filter(|k| k.abs_diff(quarter) > 8).map(|k| (p.area_ratio[k] / far - 1.0).abs()).fold(0.0, f64::max);
             assert!(off < 1e-9, "off-neck deviation {off:e}");
             if rot == 0.0 {
-                eprintln!("planted neck at bin {} ({:.3} deg), depth {depth:.4}", found[0], b.centre[found[0]].to_degrees());
+                eprintln!("planted neck at bin {} ({:.3} deg), depth {depth:.4}, off-neck deviation {off:.1e}", found[0], b.centre[found[0]].to_degrees());
             }
         }
     }

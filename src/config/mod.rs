@@ -431,14 +431,14 @@ fn read_loading(sec: &Section, ring: &RingSpec, base: &Path) -> Result<LoadingCo
     };
     let inner = ring.radius - 0.5 * ring.thickness;
     if coil.radius + coil.wire_radius >= inner {
-        return Err(k.error(
+        return Err(k.error_at(
             "radius",
-            &coil.radius.into(),
+            coil.radius,
             &format!("the coil's turns (radius + wire_radius = {:e} m) overlap the ring (inner radius {inner:e} m)", coil.radius + coil.wire_radius),
         ));
     }
     if turns > 1 && coil.pitch < 2.0 * coil.wire_radius {
-        return Err(k.error("pitch", &coil.pitch.into(), "turns overlap each other (pitch below twice the wire radius)"));
+        return Err(k.error_at("pitch", coil.pitch, "turns overlap each other (pitch below twice the wire radius)"));
     }
     k.finish()?;
 
@@ -461,7 +461,7 @@ fn read_loading(sec: &Section, ring: &RingSpec, base: &Path) -> Result<LoadingCo
         (_, None) => None,
     };
     if currents == "circuit" && voltage <= 0.0 {
-        return Err(sec.error("voltage", &voltage.into(), "must be positive with currents = \"circuit\""));
+        return Err(sec.error_at("voltage", voltage, "must be positive with currents = \"circuit\""));
     }
     sec.finish()?;
     Ok(LoadingConfig { currents, radial_velocity, table, circuit, coil, conductor })
@@ -576,7 +576,7 @@ fn read_bar(sec: &Section) -> Result<BarSpec> {
         defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
         defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
     };
-    let bad = |k: &str, x: f64, why: &str| Err(sec.error(k, &x.into(), why));
+    let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));
     if b.dx > b.thickness.min(b.height) {
         return bad("dx", b.dx, "must not exceed the bar's thickness and height");
     }
@@ -599,10 +599,10 @@ fn read_ring(sec: &Section) -> Result<RingSpec> {
         dx: sec.positive("dx", Dim::Length, d.dx)?,
     };
     if r.dx > r.thickness.min(r.height) {
-        return Err(sec.error("dx", &r.dx.into(), "must not exceed the ring's thickness and height"));
+        return Err(sec.error_at("dx", r.dx, "must not exceed the ring's thickness and height"));
     }
     if r.thickness >= 2.0 * r.radius {
-        return Err(sec.error("thickness", &r.thickness.into(), "must be less than the diameter"));
+        return Err(sec.error_at("thickness", r.thickness, "must be less than the diameter"));
     }
     sec.finish()?;
     Ok(r)

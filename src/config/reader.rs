@@ -52,6 +52,12 @@ impl<'a> Section<'a> {
         ConfigError(format!("{} = {}: {why}", self.key(k), shown(v)))
     }
 
+    /// An error about key `k` whose value was read as `x`, showing the value as written where it was.
+    pub fn error_at(&self, k: &str, x: f64, why: &str) -> ConfigError {
+        let v = self.table.get(k).cloned().unwrap_or(toml::Value::Float(x));
+        self.error(k, &v, why)
+    }
+
     /// A physical quantity: a number (SI) or a string with a unit of `dim`.
     pub fn quantity(&self, k: &str, dim: Dim, default: f64) -> Result<f64> {
         let Some(v) = self.get(k) else { return Ok(default) };

@@ -87,6 +87,19 @@ impl Series {
         writeln!(self.file, "{}", cells.join(","))
     }
 
+    /// Ends the partial file and writes series.csv as `header` and `rows` instead (atomically).
+    pub fn replace(self, header: &[&str], rows: &[Vec<f64>]) -> std::io::Result<()> {
+        let mut text = header.join(",");
+        text.push('\n');
+        for r in rows {
+            text.push_str(&r.iter().map(|&v| cell(v)).collect::<Vec<_>>().join(","));
+            text.push('\n');
+        }
+        // write_atomic's temporary file is the partial file itself: it is replaced, then renamed into place.
+        drop(self.file);
+        write_atomic(&self.dir, "series.csv", text.as_bytes())
+    }
+
     pub fn finish(mut self) -> std::io::Result<()> {
         self.file.flush()?;
         self.file.get_ref().sync_all()?;
