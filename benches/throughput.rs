@@ -1,13 +1,13 @@
 //! `cargo bench`: throughput of both engines on the 45k bar (figures printed, never asserted).
 //! Environment: `RINGSPH_BENCH_CASE` (default bar-45k), `RINGSPH_BENCH_STEPS` (default 20).
 
-use ringsph::config::{case_path, Config};
+use ringsph::config::Config;
 use ringsph::engine::EngineKind;
 
 fn main() {
     let case = std::env::var("RINGSPH_BENCH_CASE").unwrap_or_else(|_| "bar-45k".into());
     let steps: u64 = std::env::var("RINGSPH_BENCH_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
-    let cfg = match case_path(&case).and_then(|p| Config::load(&p, &[])) {
+    let cfg = match Config::shipped(&case, &[]) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");

@@ -83,7 +83,7 @@ impl Ring1d {
         let (dq, di1, di2, i1, i2, p1) = match &self.spec.currents {
             CurrentSource::Circuit(cir) => {
                 let l11 = cir.primary_inductance(&self.spec.coil);
-                let d = cir.derivatives(&self.spec.coil, l11, r2, &self.ring, [y[2], y[3], y[4]], r, v);
+                let d = cir.derivatives(&self.spec.coil, l11, r2, &self.ring, [y[2], y[3], y[4]], (r, v));
                 (d[0], d[1], d[2], y[3], y[4], cir.primary_resistance * y[3] * y[3])
             }
             CurrentSource::Table(tab) => {

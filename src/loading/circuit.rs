@@ -26,11 +26,12 @@ impl Circuit {
         self.external_inductance + coil.self_inductance()
     }
 
-    /// `(dq/dt, dI1/dt, dI2/dt)` of the circuit at radius `r` moving at `rdot`, ring resistance `r2`
+    /// `(dq/dt, dI1/dt, dI2/dt)` of the circuit at radius `r` moving at `rdot` (`motion = (r, rdot)`), ring resistance `r2`
     /// (SPEC §8): the 2x2 inductance system solved for the current rates, with
     /// `d(M I)/dt = M dI/dt + (dM/dr) rdot I` and `d(L22 I2)/dt = L22 dI2/dt + (dL22/dr) rdot I2`.
-    pub fn derivatives(&self, coil: &Coil, l11: f64, r2: f64, ring: &RingGeometry, y: [f64; 3], r: f64, rdot: f64) -> [f64; 3] {
+    pub fn derivatives(&self, coil: &Coil, l11: f64, r2: f64, ring: &RingGeometry, y: [f64; 3], motion: (f64, f64)) -> [f64; 3] {
         let [q, i1, i2] = y;
+        let (r, rdot) = motion;
         let m = coil.mutual(r);
         let dm = coil.mutual_dr(r);
         let l22 = ring_self_inductance(r, current_section(ring.area0, ring.r0, r));

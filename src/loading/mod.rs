@@ -161,7 +161,7 @@ impl BodyLoading {
                 let f = |s: f64, y: &[f64; 7]| -> [f64; 7] {
                     let rs = r + vr * s;
                     let r2 = resistance(rs, y[3]);
-                    let d = c.derivatives(&spec.coil, l11, r2, ring, [y[0], y[1], y[2]], rs, vr);
+                    let d = c.derivatives(&spec.coil, l11, r2, ring, [y[0], y[1], y[2]], (rs, vr));
                     let qf = radial_force(y[1], y[2], spec.coil.mutual_dr(rs), ring_self_inductance_dr(rs, ring.area0, ring.r0));
                     [
                         d[0],

@@ -169,6 +169,7 @@ impl Coil {
 }
 
 #[cfg(test)]
+#[allow(clippy::excessive_precision)] // reference values quoted to the digits of their source
 mod tests {
     use super::*;
     use std::f64::consts::PI;
