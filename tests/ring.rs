@@ -17,7 +17,12 @@ use ringsph::scene::Scene;
 
 /// A coarse ring (dx = 0.25 mm: 2 circles x 4 planes, ~3,100 particles) with `loading` TOML lines.
 fn small_ring(loading: &str, sets: &[&str]) -> Config {
-    config(&format!("scene = \"ring\"\nmodel = \"model1\"\n[ring]\ndx = \"0.25 mm\"\n[loading]\n{loading}\n"), sets)
+    ring_at("0.25 mm", loading, sets)
+}
+
+/// The ring at spacing `dx` with `loading` TOML lines.
+fn ring_at(dx: &str, loading: &str, sets: &[&str]) -> Config {
+    config(&format!("scene = \"ring\"\nmodel = \"model1\"\n[ring]\ndx = \"{dx}\"\n[loading]\n{loading}\n"), sets)
 }
 
 fn dt_of(scene: &Scene, v: f64) -> f64 {
@@ -144,9 +149,10 @@ fn joule_heating_under_a_constant_current_is_analytic() {
     let _ = std::fs::remove_file(&path);
 }
 
-#[test]
-fn breathing_mode_has_the_thin_ring_period() {
-    let cfg = small_ring("currents = \"none\"\nradial_velocity = \"0.5 m/s\"", &[]);
+/// The breathing period of `ring-elastic` at spacing `dx`, measured between the zero crossings of the mean
+/// radial velocity at T/4 and 5T/4, relative to `2 pi R / sqrt(E/rho)`.
+fn breathing_period_error(dx: &str) -> f64 {
+    let cfg = ring_at(dx, "currents = \"none\"\nradial_velocity = \"0.5 m/s\"", &[]);
     let scene = Arc::new(cfg.build_scene());
     let mat = scene.materials[0];
     let radius = scene.bodies[0].ring.r0;
@@ -156,7 +162,7 @@ fn breathing_mode_has_the_thin_ring_period() {
     eng.set_dt(dt);
     let (mut crossings, mut last) = (Vec::new(), (0.0f64, 0.5f64));
     let mut t = 0.0;
-    while crossings.len() < 4 && t < 4.0 * period {
+    while crossings.len() < 3 && t < 2.0 * period {
         eng.advance(1).unwrap();
         t += dt;
         let v = ring_means(&scene, &eng.observe(), 0).radial_velocity;
@@ -165,9 +171,21 @@ fn breathing_mode_has_the_thin_ring_period() {
         }
         last = (t, v);
     }
-    let measured = crossings[3] - crossings[1];
-    println!("breathing period {:.4} us against 2 pi R / sqrt(E/rho) = {:.4} us ({:+.2}%)", measured * 1e6, period * 1e6, 100.0 * (measured / period - 1.0));
-    assert!((measured / period - 1.0).abs() < 0.02);
+    let measured = crossings[2] - crossings[0];
+    println!("dx {dx}: breathing period {:.4} us against 2 pi R / sqrt(E/rho) = {:.4} us ({:+.2}%)", measured * 1e6, period * 1e6, 100.0 * (measured / period - 1.0));
+    measured / period - 1.0
+}
+
+#[test]
+fn breathing_mode_has_the_thin_ring_period() {
+    // Measured (cpu): -2.01% at dx = 0.25 mm (2 particles across the thickness), -1.25% at 1/6 mm (3 across),
+    // -1.02% at the shipped 0.125 mm (`ring-elastic` to 26 us): the discretisation's error (the ring is
+    // stiffer than a thin hoop), shrinking with dx. The test holds 1/6 mm to the 2% and checks that
+    // refinement reduces the error (0.25 mm alone does not meet 2%).
+    let coarse = breathing_period_error("0.25 mm");
+    let finer = breathing_period_error("0.16666666666666666 mm");
+    assert!(finer.abs() < 0.02, "{finer}");
+    assert!(finer.abs() < coarse.abs());
 }
 
 #[test]
@@ -192,17 +210,18 @@ fn driven_ring_keeps_zero_momentum() {
     assert!(rel < 1e-10);
 }
 
-/// The 3-D ring against the 1-D model with the same circuit: mean radial velocity within 5% from the time
-/// the 1-D ring reaches 20 m/s until necking starts (the first failure, or the end of the window).
-pub fn compare_with_1d(engine: ringsph::engine::EngineKind, tag: &str) -> Option<f64> {
+/// The coarse 8 kV ring of the 3-D vs 1-D comparison.
+fn ring_8kv() -> (Config, Arc<Scene>) {
     let cfg = small_ring("currents = \"circuit\"\nvoltage = \"8 kV\"", &["model=model6", "time.end=\"20 us\""]);
     let scene = Arc::new(cfg.build_scene());
-    let mut eng = ringsph::run::make_engine(engine, scene.clone(), true);
-    if engine == ringsph::engine::EngineKind::Gpu && eng.name() != "gpu" {
-        return None;
-    }
-    let one_d = from_config(&cfg).unwrap().simulate(21e-6, 2e-9, 1);
-    let dt = dt_of(&scene, 250.0);
+    (cfg, scene)
+}
+
+/// The 3-D ring against the 1-D model with the same circuit: mean radial velocity from the time the 1-D ring
+/// reaches 20 m/s until necking starts (the first failure) or 20 us; returns the worst relative difference.
+fn compare_with_1d(cfg: &Config, scene: &Arc<Scene>, eng: &mut dyn Engine, tag: &str) -> f64 {
+    let one_d = from_config(cfg).unwrap().simulate(21e-6, 2e-9, 1);
+    let dt = dt_of(scene, 250.0);
     eng.set_dt(dt);
     let mut worst = 0.0f64;
     let mut t = 0.0;
@@ -214,7 +233,7 @@ pub fn compare_with_1d(engine: ringsph::engine::EngineKind, tag: &str) -> Option
         if st.failed.iter().any(|&f| f) {
             break;
         }
-        let v3 = ring_means(&scene, &st, 0).radial_velocity;
+        let v3 = ring_means(scene, &st, 0).radial_velocity;
         let v1 = Ring1d::at(&one_d, st.time).unwrap().v;
         if v1 >= 20.0 {
             worst = worst.max((v3 / v1 - 1.0).abs());
@@ -223,11 +242,19 @@ pub fn compare_with_1d(engine: ringsph::engine::EngineKind, tag: &str) -> Option
     }
     println!("{tag}: 3-D vs 1-D mean radial velocity, worst relative difference {worst:.4} over {compared} samples to {:.2} us", t * 1e6);
     assert!(compared > 20);
-    Some(worst)
+    worst
 }
 
 #[test]
 fn three_d_ring_follows_the_one_d_model_until_necking() {
-    let worst = compare_with_1d(ringsph::engine::EngineKind::Cpu, "cpu").unwrap();
-    assert!(worst < 0.05);
+    let (cfg, scene) = ring_8kv();
+    let mut eng = CpuEngine::new(scene.clone());
+    assert!(compare_with_1d(&cfg, &scene, &mut eng, "cpu") < 0.05);
+}
+
+#[test]
+fn three_d_ring_on_the_gpu_engine_follows_the_one_d_model_until_necking() {
+    let (cfg, scene) = ring_8kv();
+    let Some(mut eng) = common::gpu_engine(&scene) else { return };
+    assert!(compare_with_1d(&cfg, &scene, &mut eng, "gpu") < 0.05);
 }
