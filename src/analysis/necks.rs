@@ -575,7 +575,7 @@ mod tests {
                 }
             }
         }
-        let cuts = crate::analysis::fracture::cut_sections(&scene, &st);
+        let cuts = crate::analysis::fracture::cut_sections(&scene, &st.active);
         assert_eq!(cuts.len(), 1, "{cuts:?}");
         assert!((cuts[0] - (b.centre[194] + 0.5 * b.width)).abs() < 1e-12, "{} vs {}", cuts[0], b.centre[194] + 0.5 * b.width);
     }
