@@ -3,7 +3,7 @@
 // mat3x3f used as in mathematics (`A * B`, `A * v`); WGSL matrices are column-major, so a matrix is built
 // from its rows with `mat_rows` and a row is read with `row`.
 
-/// Per-run constants (host mirror: engine::gpu::layout::Params, 64 bytes).
+/// Per-run constants (host mirror: engine::gpu::layout::Params, 80 bytes).
 struct Params {
     dt: f32,
     h: f32,
@@ -26,6 +26,14 @@ struct Params {
     dx: f32,
     /// Half-width of the band about the cone's surface where the host's f64 decision is used (layout::CONE_BAND).
     cone_band: f32,
+    /// Bodies with loading (SPEC §8; 0: no loading pass, no body force).
+    n_bodies: u32,
+    /// Reduction workgroups per body of the loading pass.
+    body_groups: u32,
+    /// `dt - f32(dt)` (the loading pass's compensated time).
+    dt_lo: f32,
+    /// 0, unknown to the compiler (loading.wgsl's `opaque`).
+    opaque_zero: u32,
 }
 
 /// Material constants, all f32 (host mirror: engine::gpu::layout::GpuMaterial; physics::material::Material
@@ -58,6 +66,10 @@ struct Material {
 const FLAG_MATERIAL: u32 = 0xffu;
 const FLAG_PRESCRIBED: u32 = 0x100u;
 const FLAG_FAILED: u32 = 0x200u;
+/// The body index is `flags >> FLAG_BODY_SHIFT` (layout::FLAG_BODY_SHIFT).
+const FLAG_BODY_SHIFT: u32 = 10u;
+/// Length of the force pass's uniform `body_forces` (layout::MAX_BODIES).
+const MAX_BODIES: u32 = 256u;
 
 const MODEL_DAMAGE: u32 = 1u;
 const MODEL_EXTRA_RATE: u32 = 2u;

@@ -1,5 +1,5 @@
 // em.wgsl: the electromagnetic loading laws of SPEC §8 in f32, functions only (no bindings, no entry points);
-// appended after common.wgsl. Every function mirrors the f64 function of the same name in src/physics/em.rs
+// appended to the passes that use them (loading.wgsl; shaders.rs FRAGMENTS). Every function mirrors the f64 function of the same name in src/physics/em.rs
 // (named in its doc comment), in SI units.
 
 /// `pi` (f32).
@@ -45,6 +45,19 @@ fn elliptic_k_e(m: f32) -> vec2f {
     return elliptic_k_e_x(m, 1.0 - m).xy;
 }
 
+/// Mutual inductance of coaxial loops of radii `r` and `a`, axial offset `z`: Maxwell's formula written as
+/// `mu0 sqrt((r + a)^2 + z^2) X(m)`, without the small-`k` cancellation (SPEC §8 `M_loop`; mirrors
+/// physics::em::loop_mutual_inductance) [H].
+fn loop_mutual_inductance(r: f32, a: f32, z: f32) -> f32 {
+    let d_plus = (r + a) * (r + a) + z * z;
+    if (d_plus <= 0.0) {
+        return 0.0;
+    }
+    let d_minus = (a - r) * (a - r) + z * z;
+    let kex = elliptic_k_e_x(4.0 * r * a / d_plus, d_minus / d_plus);
+    return MU0 * sqrt(d_plus) * kex.z;
+}
+
 /// `d/dr` of the mutual inductance of coaxial loops of radii `r` and `a`, axial offset `z`
 /// (`= 2 pi r B_z(r, z) / I`, the paper's eq. 33, SPEC §8; mirrors physics::em::loop_mutual_inductance_dr) [H/m].
 fn loop_mutual_inductance_dr(r: f32, a: f32, z: f32) -> f32 {
@@ -59,6 +72,11 @@ fn loop_mutual_inductance_dr(r: f32, a: f32, z: f32) -> f32 {
     let z2 = z * z;
     let bracket = (2.0 * a2 * (a2 - r2 + z2) * kex.x / d_plus - (a2 - r2 - z2) * kex.z) / d_minus;
     return MU0 * r / sqrt(d_plus) * bracket;
+}
+
+/// Mean current section `A(r) = A0 r0 / r` (SPEC §8 `A(t)`; mirrors physics::em::current_section) [m2].
+fn current_section(area0: f32, r0: f32, r: f32) -> f32 {
+    return area0 * r0 / r;
 }
 
 /// Ring self-inductance `L22 = mu0 r (ln(8 r / r_w) - 7/4)`, `r_w = sqrt(A / pi)` (SPEC §8, eq. 31; mirrors
@@ -89,4 +107,10 @@ fn ring_resistance(eta: f32, r: f32, area: f32) -> f32 {
 /// physics::em::radial_force) [N].
 fn radial_force(i1: f32, i2: f32, dm_dr: f32, dl22_dr: f32) -> f32 {
     return i1 * i2 * dm_dr + 0.5 * i2 * i2 * dl22_dr;
+}
+
+/// Joule heating rate of the ring `Tdot = R2 I2^2 / (m_ring Cp)` (SPEC §8, eq. 34 first term; mirrors
+/// physics::em::joule_heating_rate) [K/s].
+fn joule_heating_rate(r2: f32, i2: f32, m_ring: f32, cp: f32) -> f32 {
+    return r2 * i2 * i2 / (m_ring * cp);
 }

@@ -1,5 +1,5 @@
-// force.wgsl: internal (and hourglass) force, acceleration, velocity update and prescribed velocities
-// (SPEC §3, §4, §12).
+// force.wgsl: internal (and hourglass) force, body force, acceleration, velocity update and prescribed
+// velocities (SPEC §3, §4, §8, §12).
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> materials: array<Material>;
@@ -16,6 +16,20 @@
 @group(0) @binding(12) var<storage, read_write> acc: array<vec4f>;
 @group(0) @binding(13) var<storage, read_write> scal2: array<vec4f>;
 
+/// What the loading pass gave each body this step (loading.wgsl's BodyForce; host mirror
+/// engine::gpu::layout::BodyForce): `load = (b_r, joule_dtemp, mean_er)`, `axis = (axis - origin, 0, 0)`.
+struct BodyForce {
+    load: vec4f,
+    axis: vec4f,
+}
+
+struct BodyForces {
+    body: array<BodyForce, MAX_BODIES>,
+}
+
+/// A uniform copy of loading.wgsl's `body_load` (the storage buffers of this pass are at the limit).
+@group(0) @binding(14) var<uniform> body_forces: BodyForces;
+
 /// `H = F - I` of particle `i` from its three rows.
 fn load_h(i: u32) -> mat3x3f {
     return mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
@@ -28,6 +42,18 @@ fn hourglass_pair(xij0: vec3f, du: vec3f, hsum: mat3x3f, vj: f32, w: f32, e: f32
     let r = length(x);
     let delta = dot(hsum * xij0 - du * 2.0, x) / r;
     return -x * (0.5 * alpha * vj * w * e / dot(xij0, xij0) * delta / r);
+}
+
+/// The body force per unit mass on particle `i` at displacement `u` (SPEC §8): `b_r` of its body along its
+/// current radial direction less the body's mean radial direction (mirrors cpu.rs `body_force`).
+fn body_force(i: u32, u: vec2f) -> vec3f {
+    let bf = body_forces.body[min(flags[i] >> FLAG_BODY_SHIFT, MAX_BODIES - 1u)];
+    let x = pos0[i].xy + u - bf.axis.xy;
+    let r = length(x);
+    if (r == 0.0) {
+        return vec3f(0.0);
+    }
+    return vec3f((x / r - bf.load.zw) * bf.load.x, 0.0);
 }
 
 /// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]`, `a = f/m`,
@@ -75,15 +101,30 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     f *= xi.w;
     let m = ui.w;
-    let a = f / m;
+    var a = f / m;
+    let loaded = params.n_bodies > 0u;
+    var body = vec3f(0.0);
+    if (loaded) {
+        body = body_force(i, ui.xy);
+        a += body;
+    }
     let v_old = vel[i].xyz;
     let v_pred = v_old + a * params.dt;
     acc[i] = vec4f(a, 0.0);
-    if ((flags[i] & FLAG_PRESCRIBED) != 0u) {
-        let vb = bcvel[i].xyz;
-        let s2 = scal2[i];
-        scal2[i] = vec4f(s2.x, s2.y, s2.z + m * dot(vb - v_pred, (v_old + vb) * 0.5), s2.w);
-        vel[i] = vec4f(vb, 0.0);
+    let prescribed = (flags[i] & FLAG_PRESCRIBED) != 0u;
+    if (loaded || prescribed) {
+        var s2 = scal2[i];
+        if (loaded) {
+            s2.w += m * params.dt * dot(body, (v_old + v_pred) * 0.5);
+        }
+        if (prescribed) {
+            let vb = bcvel[i].xyz;
+            s2.z += m * dot(vb - v_pred, (v_old + vb) * 0.5);
+        }
+        scal2[i] = s2;
+    }
+    if (prescribed) {
+        vel[i] = vec4f(bcvel[i].xyz, 0.0);
     } else {
         vel[i] = vec4f(v_pred, 0.0);
     }

@@ -15,6 +15,8 @@
 @group(0) @binding(10) var<storage, read_write> fail_list: array<atomic<u32>>;
 /// Indirect dispatch arguments of the fracture pass: one workgroup per failure (at most FRACTURE_MAX_GROUPS).
 @group(0) @binding(11) var<storage, read_write> fail_args: array<atomic<u32>>;
+/// `[failures since the start, ...]` (layout::COUNTER_*; set by a load, read by GpuEngine::failures).
+@group(0) @binding(12) var<storage, read_write> counters: array<atomic<u32>>;
 
 /// What the stress pass keeps per particle (mirrors physics::stress::MaterialPoint; `dtemp = T - Tr`).
 struct MaterialPoint {
@@ -130,8 +132,10 @@ fn store_q(i: u32, mp: MaterialPoint, h: mat3x3f) {
 }
 
 /// Appends `i` to the step's new failures and adds its workgroup to the fracture pass's indirect dispatch
-/// (the `newly_failed` of CpuEngine::stress_pass; the order of the list does not matter, SPEC §7).
+/// (the `newly_failed` of CpuEngine::stress_pass; the order of the list does not matter, SPEC §7), and
+/// counts it in the cumulative `counters[0]` (CpuEngine's `failures`).
 fn record_failure(i: u32) {
+    atomicAdd(&counters[0], 1u);
     let slot = atomicAdd(&fail_list[0], 1u);
     if (slot + 1u < arrayLength(&fail_list)) {
         atomicStore(&fail_list[slot + 1u], i);

@@ -413,3 +413,30 @@ fn new_engine_starts_from_the_initial_state() {
     r.check("initial: kernel L", rel_diff(&l(&g), &l(&c)), TOL_KERNEL);
     r.finish();
 }
+
+/// The cheap read-backs: the cumulative failure count (set by a load, counted by the stress pass) and the
+/// active-pair bits alone match the cpu engine's and the full snapshot's; `check_every` is the submission
+/// batch.
+#[test]
+fn failure_count_and_active_pairs() {
+    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let Some(mut gpu) = gpu_engine(&scene) else { return };
+    let mut cpu = CpuEngine::new(scene.clone());
+    let st = shared_state(&scene);
+    gpu.load(&st);
+    cpu.load(&st);
+    let loaded = st.failed.iter().filter(|&&f| f).count() as u64;
+    assert!(loaded > 0);
+    assert_eq!((gpu.failures(), cpu.failures()), (loaded, loaded));
+    gpu.run_pass(Pass::Stress);
+    cpu.run_pass(Pass::Stress);
+    assert!(cpu.failures() > loaded, "the shared state should make some particles fail");
+    assert_eq!(gpu.failures(), cpu.failures());
+    gpu.run_pass(Pass::Fracture);
+    cpu.run_pass(Pass::Fracture);
+    let active = gpu.active_pairs();
+    assert_eq!(active, gpu.snapshot().active);
+    assert_eq!(active, cpu.active_pairs());
+    assert_eq!(gpu.check_every(), ringsph::engine::gpu::STEPS_PER_SUBMIT);
+    println!("failures: {loaded} loaded, {} after the stress pass; {} active pair words", cpu.failures(), active.len());
+}

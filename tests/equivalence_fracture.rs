@@ -294,8 +294,10 @@ fn cone_table_covers_what_f32_cannot_decide() {
 }
 
 /// The shipped bar-5k (model6) to just after it breaks, through the runner on both engines: the same
-/// failures row by row, the same first fracture (time and place) and fragments, and every other series
-/// column within 1e-3 (measured: <= 1e-5, end force 3.5e-4 on lavapipe). About a minute on lavapipe.
+/// failures row by row, the same first fracture (place; time to the gpu engine's resolution: it looks for
+/// cuts once per submission of `check_every` steps, the cpu engine every step) and fragments, and every
+/// other series column within 1e-3 (measured: <= 1e-5, end force 3.5e-4 on lavapipe). About a minute on
+/// lavapipe.
 #[test]
 fn bar_5k_breaks_alike_on_both_engines() {
     use ringsph::engine::EngineKind;
@@ -308,8 +310,9 @@ fn bar_5k_breaks_alike_on_both_engines() {
     let gpu = common::run_case("bar-5k", &sets, EngineKind::Gpu, None, "break-gpu");
     let (c, g) = (&cpu.summary, &gpu.summary);
     println!("cpu: first fracture {:?} at {:?}, {} failed; gpu: {:?} at {:?}, {} failed", c.first_fracture_time_s, c.first_fracture_at, c.failed_particles, g.first_fracture_time_s, g.first_fracture_at, g.failed_particles);
-    assert!(c.first_fracture_time_s.is_some(), "the bar breaks within the run");
-    assert_eq!(c.first_fracture_time_s, g.first_fracture_time_s);
+    let (Some(tc), Some(tg)) = (c.first_fracture_time_s, g.first_fracture_time_s) else { panic!("the bar breaks within the run on both engines") };
+    println!("first fracture: gpu - cpu = {:.3e} s, gpu resolution {:.3e} s, cpu {:.3e} s", tg - tc, g.first_fracture_resolution_s, c.first_fracture_resolution_s);
+    assert!(tg >= tc - 1e-15 && tg - tc <= g.first_fracture_resolution_s + 1e-15, "first fracture at {tc:e} s (cpu), {tg:e} s (gpu)");
     assert_eq!(c.first_fracture_at, g.first_fracture_at);
     assert_eq!((c.fragments, c.failed_particles), (g.fragments, g.failed_particles));
     assert_eq!(cpu.column("failed_particles"), gpu.column("failed_particles"), "the same failures, row by row");

@@ -117,10 +117,15 @@ impl State {
             failed: vec![false; n],
             active,
             kernel: Vec::new(),
-            loading: match &scene.loading {
-                Some(spec) => scene.bodies.iter().map(|b| BodyLoading::initial(spec, &b.ring, scene.mat(b.range.start).t_room)).collect(),
-                None => Vec::new(),
-            },
+            loading: State::initial_loading(scene),
+        }
+    }
+
+    /// The loading of each body at `t = 0` (empty without currents).
+    pub fn initial_loading(scene: &Scene) -> Vec<BodyLoading> {
+        match &scene.loading {
+            Some(spec) => scene.bodies.iter().map(|b| BodyLoading::initial(spec, &b.ring, scene.mat(b.range.start).t_room)).collect(),
+            None => Vec::new(),
         }
     }
 

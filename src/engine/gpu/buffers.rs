@@ -4,7 +4,11 @@
 use bytemuck::Pod;
 
 use super::device::Gpu;
-use super::layout::{GpuMaterial, Params, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
+use super::layout::{
+    table_rows, BodyForce, GpuBody, GpuBodyState, GpuMaterial, Params, COUNTERS, FLAG_MAX_BODIES, KERN_ROWS, MAT_ROWS, MAX_BODIES,
+    STRESS_ROWS,
+};
+use crate::loading::CurrentSource;
 use crate::scene::Scene;
 
 const VEC4: u64 = 16;
@@ -16,13 +20,19 @@ const FLUSH: u64 = 32 << 20;
 /// Every buffer, named after what it holds. Per particle unless noted:
 /// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, 0) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
 /// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
-/// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, 0) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
-/// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*). Pairs: `offsets` (N+1), `nbr`, `active` (one bit
-/// per pair, exactly `State::active`; a plain u32 storage buffer that the fracture pass binds as atomics).
+/// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, wbody) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
+/// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*: material, prescribed, failed, body index).
+/// Pairs: `offsets` (N+1), `nbr`, `active` (one bit per pair, exactly `State::active`; a plain u32 storage
+/// buffer that the fracture pass binds as atomics).
 /// Fracture (SPEC §7, `gpu::fracture`): `pos0_lo` (X - origin - pos0, 0) · `remove_bits` (one bit per pair,
 /// zero between passes) · `fail_list`, `touch_list` (`[count, index...]`, N+1) · `touch_bits` (one bit per
 /// particle) · `fail_args`, `touch_args` (indirect dispatch arguments `[x, 1, 1]`) · `args_reset` (`[0, 1, 1]`,
-/// copied over both at the end of each fracture pass).
+/// copied over both at the end of each fracture pass) · `counters` (layout::COUNTER_*: the cumulative failure
+/// count). Loading (SPEC §8, `loading.wgsl`), per body: `bodies` (layout::GpuBody) · `current_rows` (the
+/// current table, layout::table_rows; one zero row without a table) · `partials` (2 vec4 per reduction
+/// workgroup: `(m, m (r - r0), m v_r, m (T - Tr))`, `(m cos, m sin, 0, 0)`) · `body_state`
+/// (layout::GpuBodyState) · `body_load` (layout::BodyForce, written by the loading pass) and its copy
+/// `body_forces`, a uniform of MAX_BODIES entries for the force pass.
 pub struct Buffers {
     pub params: wgpu::Buffer,
     pub materials: wgpu::Buffer,
@@ -50,6 +60,13 @@ pub struct Buffers {
     pub touch_args: wgpu::Buffer,
     pub touch_bits: wgpu::Buffer,
     pub args_reset: wgpu::Buffer,
+    pub counters: wgpu::Buffer,
+    pub bodies: wgpu::Buffer,
+    pub current_rows: wgpu::Buffer,
+    pub partials: wgpu::Buffer,
+    pub body_state: wgpu::Buffer,
+    pub body_load: wgpu::Buffer,
+    pub body_forces: wgpu::Buffer,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -97,6 +114,28 @@ impl Buffers {
         if groups > gpu.limits.max_compute_workgroups_per_dimension {
             return Err(format!("scene {}: {n} particles need {groups} workgroups, above the adapter's limit", scene.name));
         }
+        if scene.bodies.len() > FLAG_MAX_BODIES {
+            return Err(format!("scene {}: {} bodies, above the {FLAG_MAX_BODIES} the particle flags can name", scene.name, scene.bodies.len()));
+        }
+        let origin = bbox_centre(&scene.x0);
+        let mut body_table = Vec::new();
+        let mut rows: Vec<[f32; 4]> = Vec::new();
+        if let Some(spec) = &scene.loading {
+            if scene.bodies.len() > MAX_BODIES {
+                return Err(format!("scene {}: the gpu loading pass takes at most {MAX_BODIES} bodies, not {}", scene.name, scene.bodies.len()));
+            }
+            if let CurrentSource::Table(tab) = &spec.currents {
+                rows = table_rows(tab);
+            }
+            for body in &scene.bodies {
+                body_table.push(GpuBody::new(scene, body, spec, origin, 0, rows.len() as u32)?);
+            }
+            let limit = gpu.limits.max_compute_workgroups_per_dimension;
+            if params.body_groups > limit || params.n_bodies > limit {
+                return Err(format!("scene {}: the loading pass needs {} x {} workgroups, above the adapter's limit", scene.name, params.body_groups, params.n_bodies));
+            }
+        }
+        let nb = body_table.len() as u64;
         let d = &gpu.device;
         let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
         let b = Buffers {
@@ -131,7 +170,14 @@ impl Buffers {
             touch_args: with_usage(d, "touch_args", 16, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT),
             touch_bits: storage(d, "touch_bits", n.div_ceil(32) * 4),
             args_reset: with_usage(d, "args_reset", 16, wgpu::BufferUsages::empty()),
-            origin: bbox_centre(&scene.x0),
+            counters: storage(d, "counters", (COUNTERS * 4) as u64),
+            bodies: storage(d, "bodies", nb * std::mem::size_of::<GpuBody>() as u64),
+            current_rows: storage(d, "current_rows", rows.len().max(1) as u64 * VEC4),
+            partials: storage(d, "partials", nb * params.body_groups as u64 * 2 * VEC4),
+            body_state: storage(d, "body_state", nb * std::mem::size_of::<GpuBodyState>() as u64),
+            body_load: storage(d, "body_load", nb * std::mem::size_of::<BodyForce>() as u64),
+            body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
+            origin,
         };
         let mut up = Uploader::new(gpu);
         up.bytes(&b.params, 0, bytemuck::bytes_of(params));
@@ -157,6 +203,8 @@ impl Buffers {
         }
         up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));
         up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours));
+        up.bytes(&b.bodies, 0, bytemuck::cast_slice(&body_table));
+        up.bytes(&b.current_rows, 0, bytemuck::cast_slice(&rows));
         up.flush();
         Ok(b)
     }

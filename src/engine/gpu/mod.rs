@@ -2,7 +2,9 @@
 //! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission;
 //! nothing is read back inside `advance`. The fracture pass (`fracture.rs`) is recorded in every step and
 //! sized on the GPU by the stress pass's failure count: indirect dispatches of zero workgroups while
-//! nothing fails.
+//! nothing fails. Ring scenes with currents record the loading pass (`loading.wgsl`: reduction, circuit,
+//! heating) first in every step, on the device too: only `loading()`, `failures()` and the state
+//! transfers read anything back.
 
 pub mod buffers;
 pub mod device;
@@ -15,12 +17,13 @@ pub mod transfer;
 use std::sync::Arc;
 
 use super::{Engine, Pass, State};
+use crate::loading::BodyLoading;
 use crate::scene::Scene;
 use buffers::Buffers;
 use device::Gpu;
 use fracture::FracturePass;
 use layout::Params;
-use passes::{DeformationPass, ForcePass, KernelPass, PositionPass, StressPass};
+use passes::{DeformationPass, ForcePass, KernelPass, LoadingPass, PositionPass, StressPass};
 
 /// Steps recorded into one command encoder and submission.
 pub const STEPS_PER_SUBMIT: u64 = 64;
@@ -31,6 +34,8 @@ pub struct GpuEngine {
     buffers: Buffers,
     params: Params,
     kernel: KernelPass,
+    /// Scenes with currents only.
+    loading: Option<LoadingPass>,
     deformation: DeformationPass,
     stress: StressPass,
     force: ForcePass,
@@ -47,15 +52,13 @@ impl GpuEngine {
     /// Opens the adapter (`WGPU_BACKEND` etc. respected), uploads the scene and its initial state, and runs
     /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
     pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
-        if scene.loading.is_some() {
-            return Err("the gpu engine does not run electromagnetic loading yet".into());
-        }
         let gpu = device::open()?;
         let params = Params::new(&scene, 0.0);
         let buffers = Buffers::new(&gpu, &scene, &params)?;
         let d = &gpu.device;
         let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),
+            loading: scene.loading.as_ref().map(|_| LoadingPass::new(d, &buffers, params.n_bodies, params.body_groups)),
             deformation: DeformationPass::new(d, &buffers),
             stress: StressPass::new(d, &buffers),
             force: ForcePass::new(d, &buffers),
@@ -106,7 +109,11 @@ impl GpuEngine {
         let n = self.n();
         match pass {
             Pass::Kernel => self.kernel.record(enc, n),
-            Pass::Loading => {}
+            Pass::Loading => {
+                if let Some(l) = &self.loading {
+                    l.record(enc, &self.buffers, n);
+                }
+            }
             Pass::Deformation => self.deformation.record(enc, n),
             Pass::Stress => self.stress.record(enc, n),
             Pass::Fracture => {
@@ -137,7 +144,7 @@ impl Engine for GpuEngine {
         self.step = state.step;
         self.time = state.time;
         self.dt = state.dt;
-        self.params.dt = state.dt as f32;
+        self.params.set_dt(state.dt);
         self.write_params();
         let with_kernel = transfer::upload_state(&self.gpu, &self.buffers, &self.scene, state);
         // Failed particles with pairs still active are pruned by the next fracture pass (as CpuEngine::load).
@@ -171,9 +178,25 @@ impl Engine for GpuEngine {
         transfer::count_fallbacks(&self.gpu, &self.buffers, self.scene.len())
     }
 
+    fn loading(&mut self) -> Vec<BodyLoading> {
+        transfer::download_loading(&self.gpu, &self.buffers, &self.scene)
+    }
+
+    fn failures(&mut self) -> u64 {
+        transfer::download_failures(&self.gpu, &self.buffers)
+    }
+
+    fn active_pairs(&mut self) -> Vec<u32> {
+        transfer::download_active(&self.gpu, &self.buffers, &self.scene)
+    }
+
+    fn check_every(&self) -> u64 {
+        STEPS_PER_SUBMIT
+    }
+
     fn set_dt(&mut self, dt: f64) {
         self.dt = dt;
-        self.params.dt = dt as f32;
+        self.params.set_dt(dt);
         self.write_params();
     }
 

@@ -3,11 +3,13 @@
 //! the `@binding` numbers of the pass's shader.
 
 use super::buffers::Buffers;
+use super::layout::BodyForce;
 use super::shaders;
 
 /// Threads per workgroup of every pass (`@workgroup_size(64)` in the shaders).
 pub const WORKGROUP: u32 = 64;
-/// Storage buffers of the widest pass (force); checked against the adapter's limit before any pipeline.
+/// Storage buffers of the widest passes (force, stress); checked against the adapter's limit before any
+/// pipeline, and every pass is checked against it when it is built.
 pub const MAX_STORAGE_BUFFERS: u32 = 13;
 
 #[derive(Clone, Copy)]
@@ -83,14 +85,18 @@ impl Program {
 
     /// Dispatches entry point `entry` over `n` particles in its own compute pass.
     fn record(&self, enc: &mut wgpu::CommandEncoder, entry: usize, n: u32) {
-        let groups = n.div_ceil(WORKGROUP);
-        if groups == 0 {
+        self.record_groups(enc, entry, n.div_ceil(WORKGROUP), 1);
+    }
+
+    /// Dispatches entry point `entry` on `x` by `y` workgroups in its own compute pass.
+    fn record_groups(&self, enc: &mut wgpu::CommandEncoder, entry: usize, x: u32, y: u32) {
+        if x == 0 || y == 0 {
             return;
         }
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.label), timestamp_writes: None });
         pass.set_pipeline(&self.pipelines[entry]);
         pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.dispatch_workgroups(groups, 1, 1);
+        pass.dispatch_workgroups(x, y, 1);
     }
 
     /// Dispatches entry point `entry` with the workgroup count in `args` (`[x, y, z]`, written on the GPU)
@@ -117,6 +123,46 @@ impl KernelPass {
 
     pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
         self.0.record(enc, 0, n);
+    }
+}
+
+/// The ring's loading (SPEC §8): `loading.wgsl`, scenes with currents only. Per step: the per-body
+/// reduction, the circuit step (one workgroup per body), the copy of the bodies' loads into the force pass's
+/// uniform `body_forces`, the Joule heating of every particle.
+pub struct LoadingPass {
+    program: Program,
+    n_bodies: u32,
+    body_groups: u32,
+}
+
+impl LoadingPass {
+    pub fn new(device: &wgpu::Device, b: &Buffers, n_bodies: u32, body_groups: u32) -> Self {
+        let program = Program::new(
+            device,
+            "loading.wgsl",
+            &[
+                (Uniform, &b.params),
+                (Read, &b.materials),
+                (Read, &b.pos0),
+                (Read, &b.disp),
+                (Read, &b.vel),
+                (Read, &b.flags),
+                (Read, &b.bodies),
+                (Read, &b.current_rows),
+                (ReadWrite, &b.partials),
+                (ReadWrite, &b.body_state),
+                (ReadWrite, &b.body_load),
+                (ReadWrite, &b.scal),
+            ],
+        );
+        LoadingPass { program, n_bodies, body_groups }
+    }
+
+    pub fn record(&self, enc: &mut wgpu::CommandEncoder, b: &Buffers, n: u32) {
+        self.program.record_groups(enc, 0, self.body_groups, self.n_bodies);
+        self.program.record_groups(enc, 1, self.n_bodies, 1);
+        enc.copy_buffer_to_buffer(&b.body_load, 0, &b.body_forces, 0, self.n_bodies as u64 * std::mem::size_of::<BodyForce>() as u64);
+        self.program.record(enc, 2, n);
     }
 }
 
@@ -171,6 +217,7 @@ impl StressPass {
                 (ReadWrite, &b.qmat),
                 (ReadWrite, &b.fail_list),
                 (ReadWrite, &b.fail_args),
+                (ReadWrite, &b.counters),
             ],
         ))
     }
@@ -186,7 +233,9 @@ impl StressPass {
     }
 }
 
-/// Forces, acceleration, velocity and prescribed velocities (SPEC §3, §4, §12): `force.wgsl`.
+/// Forces, acceleration, body force, velocity and prescribed velocities (SPEC §3, §4, §8, §12): `force.wgsl`.
+/// The body force comes from the uniform `body_forces` (not a storage buffer: this pass is at
+/// MAX_STORAGE_BUFFERS).
 pub struct ForcePass(Program);
 
 impl ForcePass {
@@ -209,6 +258,7 @@ impl ForcePass {
                 (ReadWrite, &b.vel),
                 (ReadWrite, &b.acc),
                 (ReadWrite, &b.scal2),
+                (Uniform, &b.body_forces),
             ],
         ))
     }

@@ -5,12 +5,15 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// Fragments appended to some passes: source, the pass files that take it.
-const FRAGMENTS: [(&str, &[&str]); 1] =
-    [(include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"])];
+const FRAGMENTS: [(&str, &[&str]); 2] = [
+    (include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"]),
+    (include_str!("../../../shaders/em.wgsl"), &["loading.wgsl"]),
+];
 
 /// Each pass shader: file name, body, entry points.
-pub const PASSES: [(&str, &str, &[&str]); 7] = [
+pub const PASSES: [(&str, &str, &[&str]); 8] = [
     ("kernel.wgsl", include_str!("../../../shaders/kernel.wgsl"), &["main"]),
+    ("loading.wgsl", include_str!("../../../shaders/loading.wgsl"), &["reduce", "circuit", "heat"]),
     ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
     ("stress.wgsl", include_str!("../../../shaders/stress.wgsl"), &["main", "form_q"]),
     ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main"]),
@@ -60,5 +63,27 @@ pub fn validate_all(device: &wgpu::Device) -> Result<(), String> {
         Ok(())
     } else {
         Err(errors.join("\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::gpu::layout;
+
+    /// The constants the shaders repeat from `layout.rs` have the host's values.
+    #[test]
+    fn shader_constants_match_the_layout() {
+        let loading = source("loading.wgsl");
+        for (decl, src) in [
+            (format!("const FLAG_BODY_SHIFT: u32 = {}u;", layout::FLAG_BODY_SHIFT), COMMON.to_string()),
+            (format!("const MAX_BODIES: u32 = {}u;", layout::MAX_BODIES), COMMON.to_string()),
+            (format!("const LOADING_BLOCK: u32 = {}u;", layout::LOADING_BLOCK), loading.clone()),
+            (format!("const SOURCE_TABLE: u32 = {}u;", layout::SOURCE_TABLE), loading.clone()),
+            (format!("turns: array<vec2f, {}>,", layout::MAX_TURNS), loading.clone()),
+            (format!("coil_terms: array<vec2f, {}>;", 3 * layout::MAX_TURNS), loading.clone()),
+        ] {
+            assert!(src.contains(&decl), "the shaders lack `{decl}`");
+        }
     }
 }

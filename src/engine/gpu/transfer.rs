@@ -1,12 +1,14 @@
 //! Conversion between the host `State` (f64) and the GPU buffers (f32): `F` travels as `H = F - I` and
-//! `T` as `T - Tr`, both for f32 accuracy near the reference state.
+//! `T` as `T - Tr`, both for f32 accuracy near the reference state; the loading state (SPEC §8) as
+//! compensated f32 pairs (layout::GpuBodyState), so that it goes through a load and back to ~1e-15.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::buffers::{Buffers, Readback, Uploader};
 use super::device::Gpu;
-use super::layout::{particle_flags, FLAG_FAILED, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
+use super::layout::{body_t_room, particle_flags, GpuBodyState, COUNTERS, COUNTER_FAILURES, FLAG_FAILED, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
 use crate::engine::State;
+use crate::loading::BodyLoading;
 use crate::physics::kernel::KernelCorrection;
 use crate::physics::kinematics::det_minus_one;
 use crate::scene::Scene;
@@ -57,6 +59,20 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     up.items(&b.scal2, n, |i| [st.wp[i] as f32, st.epdot[i] as f32, st.wext[i] as f32, st.wbody[i] as f32]);
     up.items(&b.flags, n, |i| particle_flags(scene, i, st.failed[i]));
     up.bytes(&b.active, 0, bytemuck::cast_slice(&st.active));
+    let mut counters = [0u32; COUNTERS];
+    counters[COUNTER_FAILURES] = st.failed.iter().filter(|&&f| f).count() as u32;
+    up.bytes(&b.counters, 0, bytemuck::cast_slice(&counters));
+    if scene.loading.is_some() {
+        // A state without loading (e.g. built by hand) starts its bodies' currents from t = 0.
+        let initial;
+        let loading = if st.loading.len() == scene.bodies.len() {
+            &st.loading
+        } else {
+            initial = State::initial_loading(scene);
+            &initial
+        };
+        upload_loading(&mut up, b, scene, loading);
+    }
     let with_kernel = !st.kernel.is_empty();
     if with_kernel {
         up.items(&b.kern, KERN_ROWS * n, |e| {
@@ -91,7 +107,50 @@ pub fn upload_initial(gpu: &Gpu, b: &Buffers, scene: &Scene) {
     let npairs = scene.pairs.len();
     let words = npairs.div_ceil(32);
     up.items(&b.active, words, |k| if k + 1 == words && !npairs.is_multiple_of(32) { (1u32 << (npairs % 32)) - 1 } else { u32::MAX });
+    if scene.loading.is_some() {
+        upload_loading(&mut up, b, scene, &State::initial_loading(scene));
+    }
     up.flush();
+}
+
+/// Writes the bodies' loading state (f64 into compensated f32 pairs).
+fn upload_loading(up: &mut Uploader, b: &Buffers, scene: &Scene, loading: &[BodyLoading]) {
+    let rows: Vec<GpuBodyState> =
+        scene.bodies.iter().zip(loading).map(|(body, l)| GpuBodyState::from_loading(l, body_t_room(scene, body))).collect();
+    up.bytes(&b.body_state, 0, bytemuck::cast_slice(&rows));
+}
+
+/// The bodies' loading state (empty without currents): a few hundred bytes.
+pub fn download_loading(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<BodyLoading> {
+    if scene.loading.is_none() {
+        return Vec::new();
+    }
+    let nb = scene.bodies.len();
+    let rb = Readback::new(gpu, (nb * std::mem::size_of::<GpuBodyState>()) as u64);
+    let mut out = vec![BodyLoading::default(); nb];
+    rb.items(gpu, &b.body_state, nb, |k, s: GpuBodyState| out[k] = s.to_loading(body_t_room(scene, &scene.bodies[k])));
+    out
+}
+
+/// The cumulative failure count (one word).
+pub fn download_failures(gpu: &Gpu, b: &Buffers) -> u64 {
+    let rb = Readback::new(gpu, 16);
+    let mut count = 0;
+    rb.items(gpu, &b.counters, COUNTER_FAILURES + 1, |k, x: u32| {
+        if k == COUNTER_FAILURES {
+            count = x as u64;
+        }
+    });
+    count
+}
+
+/// The active-pair bits alone (as `State::active`).
+pub fn download_active(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<u32> {
+    let words = scene.pairs.len().div_ceil(32);
+    let rb = Readback::new(gpu, (words * 4) as u64);
+    let mut active = vec![0; words];
+    rb.items(gpu, &b.active, words, |k, x: u32| active[k] = x);
+    active
 }
 
 /// Reads the whole state back (`step`, `time`, `dt` are the engine's); the kernels only `with_kernel`
@@ -168,6 +227,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
     rb.items(gpu, &b.flags, n, |i, x: u32| st.failed[i] = x & FLAG_FAILED != 0);
     let words = st.active.len();
     rb.items(gpu, &b.active, words, |k, x: u32| st.active[k] = x);
+    st.loading = download_loading(gpu, b, scene);
     if !with_kernel {
         return st;
     }
