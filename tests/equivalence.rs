@@ -9,7 +9,7 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{gpu_engine, rel_diff};
+use common::{gpu_engine, rel_diff, Report};
 
 use nalgebra::Matrix3;
 use rand::{Rng, SeedableRng};
@@ -142,33 +142,6 @@ fn scalar(v: &[f64]) -> Vec<[f64; 1]> {
 
 fn h_of(f: &[[f64; 9]]) -> Vec<[f64; 9]> {
     f.iter().map(|f| std::array::from_fn(|k| f[k] - if k % 4 == 0 { 1.0 } else { 0.0 })).collect()
-}
-
-/// Collects `(label, figure, tolerance)` rows, prints them and asserts at the end.
-struct Report {
-    rows: Vec<(String, f64, f64)>,
-}
-
-impl Report {
-    fn new() -> Self {
-        Report { rows: vec![] }
-    }
-
-    fn check(&mut self, label: &str, figure: f64, tol: f64) {
-        println!("  {label:<40} {figure:10.3e}  (tol {tol:.0e}){}", if figure <= tol { "" } else { "  FAIL" });
-        self.rows.push((label.to_string(), figure, tol));
-    }
-
-    /// Printed, not asserted: relative error of the change over the pass, `(gpu - s0) vs (cpu - s0)`.
-    fn info(&mut self, label: &str, figure: f64) {
-        println!("  {label:<40} {figure:10.3e}  (change over the pass; not asserted)");
-    }
-
-    fn finish(self) {
-        // NaN figures fail too.
-        let bad: Vec<_> = self.rows.iter().filter(|r| r.1.is_nan() || r.1 > r.2).collect();
-        assert!(bad.is_empty(), "fields above tolerance: {bad:?}");
-    }
 }
 
 fn change<const K: usize>(after: &[[f64; K]], before: &[[f64; K]]) -> Vec<[f64; K]> {

@@ -10,7 +10,7 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{gpu_engine, rel_diff};
+use common::{gpu_engine, rel_diff, Report};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -88,31 +88,6 @@ fn scalar(v: &[f64]) -> Vec<[f64; 1]> {
 
 fn rel(a: f64, b: f64) -> f64 {
     if b == 0.0 { a.abs() } else { (a - b).abs() / b.abs() }
-}
-
-/// Collects `(label, figure, tolerance)` rows, prints them and asserts at the end (as tests/equivalence.rs).
-struct Report {
-    rows: Vec<(String, f64, f64)>,
-}
-
-impl Report {
-    fn new() -> Self {
-        Report { rows: vec![] }
-    }
-
-    fn check(&mut self, label: &str, figure: f64, tol: f64) {
-        println!("  {label:<44} {figure:10.3e}  (tol {tol:.0e}){}", if figure <= tol { "" } else { "  FAIL" });
-        self.rows.push((label.to_string(), figure, tol));
-    }
-
-    fn info(&mut self, label: &str, figure: f64) {
-        println!("  {label:<44} {figure:10.3e}  (not asserted)");
-    }
-
-    fn finish(self) {
-        let bad: Vec<_> = self.rows.iter().filter(|r| r.1.is_nan() || r.1 > r.2).collect();
-        assert!(bad.is_empty(), "figures above tolerance: {bad:?}");
-    }
 }
 
 /// Every field of two loading states, relative (`mean_er`, a unit vector's mean near zero, absolute).

@@ -158,3 +158,30 @@ pub fn momentum(scene: &Scene, st: &ringsph::engine::State) -> [f64; 3] {
     }
     p
 }
+
+/// Collects `(label, figure, tolerance)` rows, prints them and asserts at the end (NaN figures fail too).
+#[derive(Default)]
+pub struct Report {
+    rows: Vec<(String, f64, f64)>,
+}
+
+impl Report {
+    pub fn new() -> Self {
+        Report { rows: vec![] }
+    }
+
+    pub fn check(&mut self, label: &str, figure: f64, tol: f64) {
+        println!("  {label:<44} {figure:10.3e}  (tol {tol:.0e}){}", if figure <= tol { "" } else { "  FAIL" });
+        self.rows.push((label.to_string(), figure, tol));
+    }
+
+    /// Printed, not asserted (e.g. the relative error of a change over a pass, `(gpu - s0) vs (cpu - s0)`).
+    pub fn info(&mut self, label: &str, figure: f64) {
+        println!("  {label:<44} {figure:10.3e}  (not asserted)");
+    }
+
+    pub fn finish(self) {
+        let bad: Vec<_> = self.rows.iter().filter(|r| r.1.is_nan() || r.1 > r.2).collect();
+        assert!(bad.is_empty(), "figures above tolerance: {bad:?}");
+    }
+}
