@@ -210,6 +210,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let profile = necks::profile(&scene, &state, &bins);
     let neck_bins = necks::find_necks(&profile.area_ratio, cfg.analysis.neck_depth, bins.periodic);
     let first_fracture = watch.first.clone();
+    let max_damage = (0..scene.len()).filter(|&i| !state.failed[i]).map(|i| state.d[i]).fold(0.0, f64::max);
     let mut header = SeriesRow::header(&scene);
     let mut ring_summary = None;
     if is_ring {
@@ -255,6 +256,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         first_fracture_resolution_s: watch.check as f64 * dt,
         fragments: row.fragments,
         failed_particles: row.failed_particles,
+        max_damage,
         necks: neck_bins.len(),
         neck_at: neck_bins.iter().map(|&b| bins.centre[b]).collect(),
         ring: ring_summary,

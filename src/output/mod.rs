@@ -44,6 +44,8 @@ pub struct Summary {
     pub first_fracture_resolution_s: f64,
     pub fragments: usize,
     pub failed_particles: usize,
+    /// Largest damage of a particle that has not failed (how close the rest is to `D_c`).
+    pub max_damage: f64,
     /// Necks of the final cross-section profile (SPEC §11), fractured ones included.
     pub necks: usize,
     /// Where (bar: `x` [m]; ring: reference angle [rad]).
