@@ -643,6 +643,20 @@ mod tests {
     }
 
     #[test]
+    fn ring_cases_round_trip_through_the_resolved_config() {
+        for name in ["5kv", "8kv", "ring-elastic"] {
+            let c = Config::shipped(name, &[]).unwrap();
+            let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+            assert_eq!(round, c, "{name}");
+        }
+        let c = Config::shipped("7kv", &[]).unwrap();
+        assert_eq!(c.loading.currents, "circuit");
+        assert_eq!(c.loading.circuit.voltage, 7e3);
+        assert!(c.loading.spec().is_some());
+        assert!(Config::shipped("ring-elastic", &[]).unwrap().loading.spec().is_none());
+    }
+
+    #[test]
     fn model_presets() {
         let c = parse("", &["model=model3"]).unwrap();
         assert!(c.model.damage && c.model.strain_rate_extra_term && !c.model.plastic_work_heating);
