@@ -71,4 +71,12 @@ fn same_seed_same_fracture() {
     assert_eq!(a.first_fracture_at, b.first_fracture_at);
     assert_eq!((a.fragments, a.failed_particles), (b.fragments, b.failed_particles));
     assert_eq!(ra.rows, rb.rows, "the whole series, bit for bit");
+    // First fracture is detected at the step it happens, not at output rows: a run with five times fewer
+    // rows finds it at the same time (to rounding of the time sum) and place.
+    let sparse = run_bar("seed-sparse", &["model=\"model6\"", "time.end=\"14 us\"", "output.interval=\"1 us\""]);
+    let (t, ts) = (a.first_fracture_time_s.unwrap(), sparse.summary.first_fracture_time_s.unwrap());
+    println!("first fracture {t:.9e} s (rows every 0.2 us), {ts:.9e} s (rows every 1 us); dt {:.3e} s", a.dt_s);
+    assert!((t - ts).abs() <= 1e-12 * t, "{t} vs {ts}");
+    assert!(a.first_fracture_resolution_s <= a.dt_s * 1.000001);
+    assert_eq!(a.first_fracture_at, sparse.summary.first_fracture_at);
 }
