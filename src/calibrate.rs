@@ -50,14 +50,14 @@ pub struct Calibration {
     pub iterations: usize,
 }
 
-/// `cfg` with the circuit and coil of shared/data/circuit-start.toml (the defaults of `LoadingConfig`), the
-/// start of the shipped calibration.
-pub fn with_circuit_start(cfg: &Config) -> Config {
-    let mut c = cfg.clone();
-    let d = LoadingConfig::default();
-    c.loading.circuit = crate::loading::Circuit { voltage: cfg.loading.circuit.voltage, ..d.circuit };
-    c.loading.coil = d.coil;
-    c
+/// Drops a case table's `[loading.circuit]` and `[loading.coil]`, so that they take the defaults of
+/// `LoadingConfig`, which are shared/data/circuit-start.toml's: the start of the shipped calibration
+/// (`--set` overrides still apply after it).
+pub fn from_circuit_start(case: &mut toml::Table) {
+    if let Some(toml::Value::Table(l)) = case.get_mut("loading") {
+        l.remove("circuit");
+        l.remove("coil");
+    }
 }
 
 /// Fits the `free` keys of `cfg`'s `[loading]` to `targets` (relative velocity residuals, least squares),

@@ -129,13 +129,13 @@ fn main() -> ExitCode {
             }
         }
         Some(Command::Calibrate { case, config, set, free, write, start_from_case }) => {
-            let cfg = match &config {
-                Some(p) => Config::load(p, &set),
-                None => Config::shipped(&case, &set),
+            let prepare = |t: &mut toml::Table| {
+                if !start_from_case {
+                    ringsph::calibrate::from_circuit_start(t)
+                }
             };
-            let cfg = match cfg {
-                Ok(c) if start_from_case => c,
-                Ok(c) => ringsph::calibrate::with_circuit_start(&c),
+            let cfg = match Config::load_prepared(config.as_deref(), &case, &set, prepare) {
+                Ok(c) => c,
                 Err(e) => return config_error(e),
             };
             let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
@@ -152,7 +152,7 @@ fn main() -> ExitCode {
                 Ok(())
             }) {
                 Ok(()) => ExitCode::SUCCESS,
-                Err(e) if e.starts_with("calibrate: --free") => config_error(ConfigError(e)),
+                Err(e) if e.starts_with("calibrate: ") => config_error(ConfigError(e)),
                 Err(e) => {
                     eprintln!("error: {e}");
                     ExitCode::FAILURE

@@ -202,3 +202,17 @@ fn shipped_cases_run_from_any_directory_and_a_short_ring_reports_null_velocity()
     assert!(!out_dir.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
     let _ = std::fs::remove_dir_all(&out_dir);
 }
+
+#[test]
+fn calibrate_refuses_bad_input_naming_it() {
+    for (args, named) in [
+        (&["calibrate", "--free", "circuit.bogus"][..], "calibrate: --free circuit.bogus: not a circuit parameter"),
+        (&["calibrate", "--case", "bar-5k"][..], "calibrate: bar-5k has loading.currents = \"none\""),
+        (&["calibrate", "--set", "loading.circuit.capacitance=-1"][..], "loading.circuit.capacitance = -1: must be positive"),
+    ] {
+        let out = cli().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(named) && err.trim().lines().count() == 1, "{args:?}: {err:?} does not name {named:?}");
+    }
+}

@@ -97,8 +97,10 @@ fn shipped_circuit_is_the_calibration() {
     // `ringsph-gpu calibrate --write configs` from shared/data/circuit-start.toml reproduces the shipped
     // values, and the fit meets both end points.
     let cfg = Config::shipped("5kv", &[]).unwrap();
+    let start = Config::load_prepared(None, "5kv", &[], ringsph::calibrate::from_circuit_start).unwrap();
+    assert_eq!(start.loading.circuit.capacitance, 12e-6, "circuit-start.toml");
     let free: Vec<String> = ["circuit.capacitance", "circuit.external_inductance"].iter().map(|s| s.to_string()).collect();
-    let cal = ringsph::calibrate::calibrate(&ringsph::calibrate::with_circuit_start(&cfg), &free, &ringsph::calibrate::TARGETS).unwrap();
+    let cal = ringsph::calibrate::calibrate(&start, &free, &ringsph::calibrate::TARGETS).unwrap();
     for (volt, target, got) in &cal.residuals {
         println!("{volt} V: {got} m/s (target {target})");
         assert!((got / target - 1.0).abs() < 1e-6);

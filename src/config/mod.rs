@@ -128,17 +128,31 @@ impl Config {
     pub fn load(path: &Path, overrides: &[String]) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
-        Config::parse(&text, &path.display().to_string(), stem, path.parent().unwrap_or(Path::new(".")), overrides)
+        Config::parse(&text, &path.display().to_string(), stem, path.parent().unwrap_or(Path::new(".")), overrides, |_| ())
     }
 
     /// Loads a shipped case by name (relative file names from the current directory).
     pub fn shipped(name: &str, overrides: &[String]) -> Result<Config> {
-        Config::parse(case_text(name)?, &format!("--case {name}"), name, Path::new("."), overrides)
+        Config::parse(case_text(name)?, &format!("--case {name}"), name, Path::new("."), overrides, |_| ())
     }
 
     /// Parses case text (`origin` names it in errors), applies overrides, validates.
-    fn parse(text: &str, origin: &str, stem: &str, base: &Path, overrides: &[String]) -> Result<Config> {
+    /// As [`Config::load`] (`path`) or [`Config::shipped`] (`name`), with `prepare` applied to the case's table
+    /// before the overrides (e.g. `calibrate` drops the case's circuit to start from the defaults).
+    pub fn load_prepared(path: Option<&Path>, name: &str, overrides: &[String], prepare: impl FnOnce(&mut toml::Table)) -> Result<Config> {
+        match path {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| ConfigError(format!("{}: {e}", path.display())))?;
+                let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("case");
+                Config::parse(&text, &path.display().to_string(), stem, path.parent().unwrap_or(Path::new(".")), overrides, prepare)
+            }
+            None => Config::parse(case_text(name)?, &format!("--case {name}"), name, Path::new("."), overrides, prepare),
+        }
+    }
+
+    fn parse(text: &str, origin: &str, stem: &str, base: &Path, overrides: &[String], prepare: impl FnOnce(&mut toml::Table)) -> Result<Config> {
         let mut root: toml::Table = toml::from_str(text).map_err(|e| ConfigError(format!("{origin}: {}", e.message())))?;
+        prepare(&mut root);
         for o in overrides {
             apply_override(&mut root, o)?;
         }
