@@ -1,0 +1,60 @@
+//! Config reading (src/config): units and overrides, errors that name the key and the value, model presets,
+//! and the resolved config.toml reading back as the same case.
+
+use ringsph::config::{apply_override, Config, ConfigError, SceneSpec};
+use ringsph::physics::kernel::KernelMode;
+
+type Result<T> = std::result::Result<T, ConfigError>;
+
+fn parse(text: &str, sets: &[&str]) -> Result<Config> {
+    let mut t: toml::Table = toml::from_str(text).unwrap();
+    for s in sets {
+        apply_override(&mut t, s)?;
+    }
+    Config::from_table(&t, "test")
+}
+
+#[test]
+fn units_and_overrides() {
+    let c = parse("[bar]\nlength = \"11 mm\"\n", &["bar.v_end=100", "time.cfl=0.2", "kernel.mode=corrected"]).unwrap();
+    let SceneSpec::Bar(b) = &c.scene else { panic!() };
+    assert_eq!(b.length, 11e-3);
+    assert_eq!(b.v_end, 100.0);
+    assert_eq!(c.cfl, 0.2);
+    assert_eq!(c.kernel_mode, KernelMode::Corrected);
+    let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+    assert_eq!(round, c);
+}
+
+#[test]
+fn errors_name_the_key_and_value() {
+    assert_eq!(parse("", &["material.density=-2700"]).unwrap_err().0, "material.density = -2700: must be positive");
+    assert_eq!(parse("", &["time.cfl=1.5"]).unwrap_err().0, "time.cfl = 1.5: must be in (0, 1]");
+    assert_eq!(parse("", &["bar.lenght=3"]).unwrap_err().0, "bar.lenght: unknown key");
+    assert!(parse("", &["bar.length=\"3 us\""]).unwrap_err().0.starts_with("bar.length = \"3 us\": unknown unit"));
+    assert_eq!(parse("", &["damage.D_c=1.2"]).unwrap_err().0, "damage.D_c = 1.2: must be in (0, 1)");
+    assert!(parse("", &["model=model9"]).unwrap_err().0.starts_with("model = \"model9\""));
+}
+
+#[test]
+fn ring_cases_round_trip_through_the_resolved_config() {
+    for name in ["5kv", "8kv", "ring-elastic"] {
+        let c = Config::shipped(name, &[]).unwrap();
+        let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+        assert_eq!(round, c, "{name}");
+    }
+    let c = Config::shipped("7kv", &[]).unwrap();
+    assert_eq!(c.loading.currents, "circuit");
+    assert_eq!(c.loading.circuit.voltage, 7e3);
+    assert!(c.loading.spec().is_some());
+    assert!(Config::shipped("ring-elastic", &[]).unwrap().loading.spec().is_none());
+}
+
+#[test]
+fn model_presets() {
+    let c = parse("", &["model=model3"]).unwrap();
+    assert!(c.model.damage && c.model.strain_rate_extra_term && !c.model.plastic_work_heating);
+    let c = parse("[model]\npreset = \"model6\"\nplastic_work_heating = false\n", &[]).unwrap();
+    assert_eq!(c.model_preset, None);
+    assert!(c.model.random_initial_damage && !c.model.plastic_work_heating);
+}
