@@ -3,7 +3,7 @@
 // mat3x3f used as in mathematics (`A * B`, `A * v`); WGSL matrices are column-major, so a matrix is built
 // from its rows with `mat_rows` and a row is read with `row`.
 
-/// Per-run constants (host mirror: engine::gpu::layout::Params, 80 bytes).
+/// Per-run constants (host mirror: engine::gpu::layout::Params, 96 bytes).
 struct Params {
     dt: f32,
     h: f32,
@@ -34,6 +34,11 @@ struct Params {
     dt_lo: f32,
     /// 0, unknown to the compiler (loading.wgsl's `opaque`).
     opaque_zero: u32,
+    /// Monaghan artificial viscosity `alpha`, `beta` (SPEC §12; 0, 0 = off).
+    visc_a: f32,
+    visc_b: f32,
+    pad0: u32,
+    pad1: u32,
 }
 
 /// Material constants, all f32 (host mirror: engine::gpu::layout::GpuMaterial; physics::material::Material

@@ -1,5 +1,6 @@
-// force.wgsl: internal (and hourglass) force, body force, acceleration, velocity update and prescribed
-// velocities (SPEC §3, §4, §8, §12).
+// force.wgsl: internal and stabilisation (hourglass, viscosity) forces, body force, acceleration and the
+// work terms (`main`), then the velocity update and prescribed velocities (`integrate`: a second dispatch,
+// since the viscosity of `main` reads the neighbours' velocities) (SPEC §3, §4, §8, §12).
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> materials: array<Material>;
@@ -36,12 +37,33 @@ fn load_h(i: u32) -> mat3x3f {
 }
 
 /// Ganzenmuller (2015) hourglass force on `i` from pair `(i, j)` before the `V_i` factor (SPEC §12; mirrors
-/// the `alpha > 0` branch of CpuEngine::force_on).
+/// physics::stabilisation::hourglass_pair).
 fn hourglass_pair(xij0: vec3f, du: vec3f, hsum: mat3x3f, vj: f32, w: f32, e: f32, alpha: f32) -> vec3f {
     let x = xij0 + du;
     let r = length(x);
     let delta = dot(hsum * xij0 - du * 2.0, x) / r;
     return -x * (0.5 * alpha * vj * w * e / dot(xij0, xij0) * delta / r);
+}
+
+/// Monaghan artificial viscosity on `i` from pair `(i, j)` before the `V_i` factor, `x = x_i - x_j`,
+/// `v = v_i - v_j` current, `dwdr` the raw kernel's `dW/dr <= 0` at the reference distance (SPEC §12; mirrors
+/// physics::stabilisation::viscosity_pair).
+fn viscosity_pair(x: vec3f, v: vec3f, dwdr: f32, vj: f32, rho0: f32, c: f32) -> vec3f {
+    let vr = dot(v, x);
+    if (vr >= 0.0) {
+        return vec3f(0.0);
+    }
+    let h = params.h;
+    let r2 = dot(x, x);
+    let mu = h * vr / (r2 + 0.01 * h * h);
+    let pi_rho = -params.visc_a * c * mu + params.visc_b * mu * mu;
+    return -x * (vj * rho0 * pi_rho * dwdr / sqrt(r2));
+}
+
+/// Longitudinal wave speed of a material at its reference density (physics::material::Material::
+/// longitudinal_wave_speed).
+fn wave_speed(m: Material) -> f32 {
+    return sqrt((m.bulk + 4.0 / 3.0 * m.shear_modulus) / m.density);
 }
 
 /// The body force per unit mass on particle `i` at displacement `u` (SPEC §8): `b_r` of its body along its
@@ -56,8 +78,10 @@ fn body_force(i: u32, u: vec2f) -> vec3f {
     return vec3f((x / r - bf.load.zw) * bf.load.x, 0.0);
 }
 
-/// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]`, `a = f/m`,
-/// `v += dt a`, then prescribed velocities and their work (SPEC §3, §4; mirrors CpuEngine::force_pass).
+/// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]` plus the stabilisation
+/// forces, `a = f/m` (with the body force) into `acc.xyz`; the work of the stabilisation forces (`acc.w`),
+/// the body force and the prescribed velocities over the step (SPEC §3, §4, §12; mirrors
+/// CpuEngine::force_pass). Velocities are left to `integrate`.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
@@ -66,17 +90,19 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     let xi = pos0[i];
     let ui = disp[i];
+    let v_old = vel[i].xyz;
     let qi0 = qmat[3u * i];
     let qi1 = qmat[3u * i + 1u];
     let qi2 = qmat[3u * i + 2u];
     let alpha = params.hourglass;
+    let viscous = params.visc_a > 0.0 || params.visc_b > 0.0;
+    let mi = materials[flags[i] & FLAG_MATERIAL];
     var hi = mat3x3f();
-    var ei = 0.0;
     if (alpha > 0.0) {
         hi = load_h(i);
-        ei = materials[flags[i] & FLAG_MATERIAL].youngs;
     }
     var f = vec3f(0.0);
+    var fstab = vec3f(0.0);
     for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
         if (!bit_set(active_bits[k >> 5u], k)) {
             continue;
@@ -88,18 +114,27 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         let qj0 = qmat[3u * j];
         let qj1 = qmat[3u * j + 1u];
         let qj2 = qmat[3u * j + 2u];
-        var fij = vec3f(
+        f += vec3f(
             dot(qi0.xyz + qj0.xyz, g) + (qi0.w - qj0.w) * kw.w,
             dot(qi1.xyz + qj1.xyz, g) + (qi1.w - qj1.w) * kw.w,
             dot(qi2.xyz + qj2.xyz, g) + (qi2.w - qj2.w) * kw.w,
         ) * xj.w;
-        if (alpha > 0.0) {
-            let e = 0.5 * (ei + materials[flags[j] & FLAG_MATERIAL].youngs);
-            fij += hourglass_pair(xj.xyz - xi.xyz, disp[j].xyz - ui.xyz, hi + load_h(j), xj.w, kw.w, e, alpha);
+        if (alpha > 0.0 || viscous) {
+            let mj = materials[flags[j] & FLAG_MATERIAL];
+            let xij0 = xj.xyz - xi.xyz;
+            let du = disp[j].xyz - ui.xyz;
+            if (alpha > 0.0) {
+                fstab += hourglass_pair(xij0, du, hi + load_h(j), xj.w, kw.w, 0.5 * (mi.youngs + mj.youngs), alpha);
+            }
+            if (viscous) {
+                let rho0 = 0.5 * (mi.density + mj.density);
+                let c = 0.5 * (wave_speed(mi) + wave_speed(mj));
+                fstab += viscosity_pair(-(xij0 + du), v_old - vel[j].xyz, -length(g), xj.w, rho0, c);
+            }
         }
-        f += fij;
     }
-    f *= xi.w;
+    f = (f + fstab) * xi.w;
+    fstab *= xi.w;
     let m = ui.w;
     var a = f / m;
     let loaded = params.n_bodies > 0u;
@@ -108,24 +143,39 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         body = body_force(i, ui.xy);
         a += body;
     }
-    let v_old = vel[i].xyz;
     let v_pred = v_old + a * params.dt;
-    acc[i] = vec4f(a, 0.0);
     let prescribed = (flags[i] & FLAG_PRESCRIBED) != 0u;
+    var v_new = v_pred;
+    if (prescribed) {
+        v_new = bcvel[i].xyz;
+    }
+    var wstab = acc[i].w;
+    if (alpha > 0.0 || viscous) {
+        wstab += params.dt * dot(fstab, (v_old + v_new) * 0.5);
+    }
+    acc[i] = vec4f(a, wstab);
     if (loaded || prescribed) {
         var s2 = scal2[i];
         if (loaded) {
             s2.w += m * params.dt * dot(body, (v_old + v_pred) * 0.5);
         }
         if (prescribed) {
-            let vb = bcvel[i].xyz;
-            s2.z += m * dot(vb - v_pred, (v_old + vb) * 0.5);
+            s2.z += m * dot(v_new - v_pred, (v_old + v_new) * 0.5);
         }
         scal2[i] = s2;
     }
-    if (prescribed) {
+}
+
+/// The velocity update after `main`: `v^{n+1/2} = v^{n-1/2} + dt a^n`, or the prescribed velocity.
+@compute @workgroup_size(64)
+fn integrate(@builtin(global_invocation_id) gid: vec3u) {
+    let i = gid.x;
+    if (i >= params.n) {
+        return;
+    }
+    if ((flags[i] & FLAG_PRESCRIBED) != 0u) {
         vel[i] = vec4f(bcvel[i].xyz, 0.0);
     } else {
-        vel[i] = vec4f(v_pred, 0.0);
+        vel[i] = vec4f(vel[i].xyz + acc[i].xyz * params.dt, 0.0);
     }
 }

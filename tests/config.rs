@@ -58,3 +58,17 @@ fn model_presets() {
     assert_eq!(c.model_preset, None);
     assert!(c.model.random_initial_damage && !c.model.plastic_work_heating);
 }
+
+/// SPEC §12: the hourglass penalty is refused with the `shepard` kernel (it would act on the kernel's own
+/// surface error); the message names both keys. With `corrected` it is taken, and so is the viscosity.
+#[test]
+fn hourglass_needs_the_corrected_kernel() {
+    let e = parse("", &["kernel.mode=shepard", "numerics.hourglass=1"]).unwrap_err().0;
+    assert!(e.starts_with("numerics.hourglass = 1 with kernel.mode = \"shepard\""), "{e}");
+    assert!(e.contains("kernel.mode = \"corrected\""), "{e}");
+    let c = parse("", &["kernel.mode=corrected", "numerics.hourglass=1", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2"]).unwrap();
+    assert_eq!((c.hourglass, c.viscosity_alpha, c.viscosity_beta), (1.0, 1.0, 2.0));
+    let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+    assert_eq!(round, c);
+    assert_eq!(parse("", &["numerics.viscosity_alpha=-1"]).unwrap_err().0, "numerics.viscosity_alpha = -1: must not be negative");
+}

@@ -30,7 +30,7 @@ const TOL_KERNEL: f64 = 1e-5;
 const TOL: f64 = 1e-4;
 
 /// A 3 mm notched bar (24 x 4 x 8 = 768 particles) with grips, the defect material and all model switches on.
-fn bar_scene(mode: KernelMode, hourglass: f64) -> Arc<Scene> {
+fn bar_scene(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) -> Arc<Scene> {
     let spec = BarSpec { length: 3.0e-3, v_end: 20.0, grip: 0.25e-3, ..BarSpec::default() };
     let set = Settings {
         name: format!("equivalence-{}", mode.as_str()),
@@ -39,6 +39,7 @@ fn bar_scene(mode: KernelMode, hourglass: f64) -> Arc<Scene> {
         h_over_dx: 1.3,
         xsph_eps: 0.5,
         hourglass,
+        viscosity,
         cfl: 0.3,
         model: ModelSwitches::preset("model6").unwrap(),
         damage: DamageParams::default(),
@@ -161,15 +162,15 @@ fn run_both(gpu: &mut GpuEngine, cpu: &mut CpuEngine, st: &State, pass: Pass) ->
     (gpu.snapshot(), cpu.snapshot())
 }
 
-fn compare_passes(mode: KernelMode, hourglass: f64) {
-    let scene = bar_scene(mode, hourglass);
+fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
+    let scene = bar_scene(mode, hourglass, viscosity);
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
     let st = shared_state(&scene);
     let fallbacks = st.kernel.iter().filter(|k| k.fallback).count();
     let active = (0..scene.pairs.len()).filter(|&k| st.pair_active(k)).count();
     println!(
-        "mode {}, hourglass {hourglass}: {} particles, {active} of {} pairs active, {} cpu fallbacks, dt {:.3e} s",
+        "mode {}, hourglass {hourglass}, viscosity {viscosity:?}: {} particles, {active} of {} pairs active, {} cpu fallbacks, dt {:.3e} s",
         mode.as_str(),
         scene.len(),
         scene.pairs.len(),
@@ -225,15 +226,22 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
     r.check("fracture: kernel 1/S", rel_diff(&inv_s(&g), &inv_s(&c)), TOL_KERNEL);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Force);
-    if hourglass > 0.0 {
+    let stabilised = hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0);
+    if stabilised {
         let mut plain = Scene::clone(&scene);
         plain.numerics.hourglass = 0.0;
+        plain.numerics.viscosity = [0.0; 2];
         let mut cpu0 = CpuEngine::new(Arc::new(plain));
         cpu0.load(&st);
         cpu0.run_pass(Pass::Force);
         let share = rel_diff(&change(&c.acc, &cpu0.snapshot().acc), &c.acc);
-        println!("  (hourglass share of the cpu acceleration: {share:.3e})");
-        assert!(share > 1e-2, "the hourglass test should exercise a visible hourglass force");
+        println!("  (stabilisation share of the cpu acceleration: {share:.3e})");
+        assert!(share > 1e-2, "the stabilised test should exercise a visible stabilisation force");
+        let work: f64 = c.wstab.iter().zip(&st.wstab).map(|(a, b)| a - b).sum();
+        assert!(work != 0.0, "the stabilisation forces should do work");
+        r.check("force: wstab change", rel_diff(&change1(&g.wstab, &st.wstab), &change1(&c.wstab, &st.wstab)), TOL);
+        let sum = |s: &State| s.wstab.iter().sum::<f64>();
+        r.check("force: sum of wstab change", ((sum(&g) - sum(&st)) - (sum(&c) - sum(&st))).abs() / (sum(&c) - sum(&st)).abs(), TOL);
     }
     r.check("force: acc", rel_diff(&g.acc, &c.acc), TOL);
     r.check("force: v", rel_diff(&g.v, &c.v), TOL);
@@ -248,24 +256,29 @@ fn compare_passes(mode: KernelMode, hourglass: f64) {
 
 #[test]
 fn passes_match_shepard() {
-    compare_passes(KernelMode::Shepard, 0.0);
+    compare_passes(KernelMode::Shepard, 0.0, [0.0; 2]);
 }
 
 #[test]
 fn passes_match_corrected() {
-    compare_passes(KernelMode::Corrected, 0.0);
+    compare_passes(KernelMode::Corrected, 0.0, [0.0; 2]);
 }
 
 #[test]
 fn passes_match_with_hourglass() {
-    compare_passes(KernelMode::Corrected, 2.0);
-    compare_passes(KernelMode::Shepard, 2.0);
+    compare_passes(KernelMode::Corrected, 2.0, [0.0; 2]);
+}
+
+/// Monaghan viscosity (with the hourglass penalty, as the stabilised numerics run them).
+#[test]
+fn passes_match_with_viscosity() {
+    compare_passes(KernelMode::Corrected, 1.0, [1.0, 2.0]);
 }
 
 /// A load followed by a snapshot gives back the state to f32 precision.
 #[test]
 fn load_snapshot_round_trip() {
-    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let scene = bar_scene(KernelMode::Corrected, 0.0, [0.0; 2]);
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let st = shared_state(&scene);
     gpu.load(&st);
@@ -281,11 +294,12 @@ fn load_snapshot_round_trip() {
     r.finish();
 }
 
-/// Whole steps from rest with the bar's initial velocity field: 200 steps in both engines.
+/// Whole steps from rest with the bar's initial velocity field: 200 steps in both engines, both kernels, and
+/// the stabilised numerics (corrected, hourglass, viscosity).
 #[test]
 fn steps_match() {
-    for mode in [KernelMode::Shepard, KernelMode::Corrected] {
-        let scene = bar_scene(mode, 0.0);
+    for (mode, hourglass, viscosity) in [(KernelMode::Shepard, 0.0, [0.0; 2]), (KernelMode::Corrected, 0.0, [0.0; 2]), (KernelMode::Corrected, 1.0, [1.0, 2.0])] {
+        let scene = bar_scene(mode, hourglass, viscosity);
         let Some(mut gpu) = gpu_engine(&scene) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
         let dt = scene.stable_dt(30.0, 1.0);
@@ -298,7 +312,7 @@ fn steps_match() {
         assert_eq!(g.step, steps);
         assert!((g.time - c.time).abs() <= 1e-12 * c.time);
         let max_ep = c.ep.iter().cloned().fold(0.0, f64::max);
-        println!("mode {} after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
+        println!("mode {}, hourglass {hourglass}, viscosity {viscosity:?} after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
         let mut r = Report::new();
         r.check("steps: u", rel_diff(&g.u, &c.u), 1e-3);
         r.check("steps: v", rel_diff(&g.v, &c.v), 1e-3);
@@ -309,6 +323,11 @@ fn steps_match() {
         if max_ep > 0.0 {
             r.check("steps: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
         }
+        if hourglass > 0.0 {
+            let sum = |s: &State| s.wstab.iter().sum::<f64>();
+            assert!(sum(&c) < 0.0, "the stabilisation forces should have done (negative) work: {}", sum(&c));
+            r.check("steps: sum of wstab", (sum(&g) - sum(&c)).abs() / sum(&c).abs(), 1e-3);
+        }
         r.finish();
     }
 }
@@ -316,7 +335,7 @@ fn steps_match() {
 /// The kernel pass alone reproduces `L = G^-T` to f32 precision: `sum_j V_j (X_j - X_i) (x) gW_ij = I`.
 #[test]
 fn corrected_kernel_reproduces_identity() {
-    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let scene = bar_scene(KernelMode::Corrected, 0.0, [0.0; 2]);
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let st = gpu.snapshot();
     let h = scene.numerics.h;
@@ -367,7 +386,7 @@ fn bar_5k_series_match_after_200_steps() {
 /// kernels.
 #[test]
 fn new_engine_starts_from_the_initial_state() {
-    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let scene = bar_scene(KernelMode::Corrected, 0.0, [0.0; 2]);
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let g = gpu.snapshot();
     let mut cpu = CpuEngine::new(scene.clone());
@@ -392,7 +411,7 @@ fn new_engine_starts_from_the_initial_state() {
 /// batch.
 #[test]
 fn failure_count_and_active_pairs() {
-    let scene = bar_scene(KernelMode::Corrected, 0.0);
+    let scene = bar_scene(KernelMode::Corrected, 0.0, [0.0; 2]);
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
     let st = shared_state(&scene);

@@ -1,6 +1,7 @@
 //! Measurements of a state (SPEC §11): energies, probes, forces. Read-only on scene and state.
 
 pub mod fracture;
+pub mod modes;
 pub mod necks;
 
 use crate::engine::State;
@@ -32,12 +33,18 @@ pub struct SeriesRow {
     pub plastic_work: f64,
     /// Work of prescribed velocities and body forces [J].
     pub external_work: f64,
+    /// Work of the stabilisation pair forces (hourglass, artificial viscosity; SPEC §12) [J], usually <= 0.
+    pub stabilisation_work: f64,
     /// Bar: mean effective plastic strain of the mid-defect cross-section.
     pub neck_ep: f64,
     /// Bar: mean effective plastic strain of the cross-section at a quarter of the length.
     pub outside_ep: f64,
     /// Bar: tensile force transmitted to the moving grip [N].
     pub end_force: f64,
+    /// Mean and largest per-particle deviation of the pairs from the particles' linear fields (the
+    /// zero-energy content, [`modes::pair_deviation`]).
+    pub zero_energy_mean: f64,
+    pub zero_energy_max: f64,
     pub failed_particles: usize,
     /// Pieces holding at least 1% of the mass (SPEC §11).
     pub fragments: usize,
@@ -50,7 +57,7 @@ pub struct SeriesRow {
 impl SeriesRow {
     /// Column names, in the order of [`SeriesRow::values`].
     pub fn header(scene: &Scene) -> Vec<&'static str> {
-        let mut h = vec!["t_s", "step", "kinetic_J", "internal_J", "plastic_work_J", "external_work_J", "energy_residual", "failed_particles", "fragments"];
+        let mut h = vec!["t_s", "step", "kinetic_J", "internal_J", "plastic_work_J", "external_work_J", "stabilisation_work_J", "energy_residual", "failed_particles", "fragments", "zero_energy_mean", "zero_energy_max"];
         match scene.kind {
             SceneKind::Bar { .. } => h.extend(["neck_ep", "outside_ep", "end_force_N"]),
             SceneKind::Ring { .. } => h.extend(["mean_radius_m", "radial_velocity_m_s", "I1_A", "I2_A", "mean_temperature_K", "body_force_work_J"]),
@@ -67,9 +74,12 @@ impl SeriesRow {
             self.internal,
             self.plastic_work,
             self.external_work,
+            self.stabilisation_work,
             residual,
             self.failed_particles as f64,
             self.fragments as f64,
+            self.zero_energy_mean,
+            self.zero_energy_max,
         ];
         match (&scene.kind, &self.ring) {
             (SceneKind::Bar { .. }, _) => v.extend([self.neck_ep, self.outside_ep, self.end_force]),
@@ -107,6 +117,7 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
     let plastic_work = (0..n).map(|i| scene.mass[i] * st.wp[i]).sum();
     let body_force_work = body_force_work(scene, st);
     let external_work = st.wext.iter().sum::<f64>() + body_force_work;
+    let stabilisation_work = st.wstab.iter().sum::<f64>();
     let ring = match scene.kind {
         SceneKind::Ring { .. } => {
             let (i1, i2) = st.loading.first().map_or((0.0, 0.0), |l| (l.i1, l.i2));
@@ -114,6 +125,7 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         }
         SceneKind::Bar { .. } => None,
     };
+    let (zero_energy_mean, zero_energy_max) = modes::deviation_stats(&modes::pair_deviation(scene, st), &[]);
     let end_force = -scene.probes.moving_end.iter().map(|&i| scene.mass[i as usize] * st.acc[i as usize][0]).sum::<f64>();
     SeriesRow {
         t: st.time,
@@ -122,9 +134,12 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         internal,
         plastic_work,
         external_work,
+        stabilisation_work,
         neck_ep: mean_of(&scene.probes.neck, &st.ep),
         outside_ep: mean_of(&scene.probes.outside, &st.ep),
         end_force,
+        zero_energy_mean,
+        zero_energy_max,
         failed_particles,
         fragments,
         cuts,
@@ -172,8 +187,9 @@ pub fn ring_means(scene: &Scene, st: &State, b: usize) -> BodyMeans {
     })
 }
 
-/// Energy balance over a run: residual `|K + U - K0 - U0 - W_ext| / scale`, with `scale` the largest of
-/// `K0 + U0`, `K`, `U` and `|W_ext|` seen so far (SPEC §11: a health figure).
+/// Energy balance over a run: residual `|K + U - K0 - U0 - W_ext - W_stab| / scale`, with `scale` the
+/// largest of `K0 + U0`, `K`, `U` and `|W_ext|` seen so far (SPEC §11, §12: a health figure; the work of the
+/// stabilisation forces is counted, so the residual stays one with them on).
 #[derive(Clone, Debug, Default)]
 pub struct EnergyLedger {
     start: Option<f64>,
@@ -185,9 +201,10 @@ impl EnergyLedger {
     /// Adds a row; returns its residual.
     pub fn add(&mut self, r: &SeriesRow) -> f64 {
         let total = r.kinetic + r.internal;
-        let e0 = *self.start.get_or_insert(total - r.external_work);
+        let work = r.external_work + r.stabilisation_work;
+        let e0 = *self.start.get_or_insert(total - work);
         self.scale = self.scale.max(e0.abs()).max(r.kinetic).max(r.internal.abs()).max(r.external_work.abs());
-        let res = if self.scale > 0.0 { (total - r.external_work - e0).abs() / self.scale } else { 0.0 };
+        let res = if self.scale > 0.0 { (total - work - e0).abs() / self.scale } else { 0.0 };
         self.max_residual = self.max_residual.max(res);
         res
     }

@@ -59,6 +59,9 @@ pub struct Config {
     pub dt_update_every: u64,
     pub xsph_eps: f64,
     pub hourglass: f64,
+    /// Monaghan artificial viscosity `(alpha, beta)` (0, 0 = off).
+    pub viscosity_alpha: f64,
+    pub viscosity_beta: f64,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -191,7 +194,17 @@ impl Config {
         let num = top.section("numerics", &empty)?;
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
         let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
+        let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
+        let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
         num.finish()?;
+        if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
+            // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
+            // itself is wrong near free surfaces, so the penalty would act on the kernel's own error.
+            return Err(ConfigError(format!(
+                "numerics.hourglass = {hourglass} with kernel.mode = \"shepard\": hourglass control needs kernel.mode = \"corrected\" \
+                 (with shepard, F is wrong near free surfaces and the penalty would act on the kernel's own error); set numerics.hourglass = 0 or kernel.mode = \"corrected\""
+            )));
+        }
 
         let (model_preset, model) = read_model(&top, &empty)?;
         let damage = read_damage(&top.section("damage", &empty)?)?;
@@ -233,6 +246,8 @@ impl Config {
             dt_update_every,
             xsph_eps,
             hourglass,
+            viscosity_alpha,
+            viscosity_beta,
             model_preset,
             model,
             damage,
@@ -250,6 +265,7 @@ impl Config {
             h_over_dx: self.h_over_dx,
             xsph_eps: self.xsph_eps,
             hourglass: self.hourglass,
+            viscosity: [self.viscosity_alpha, self.viscosity_beta],
             cfl: self.cfl,
             model: self.model,
             damage: self.damage,
@@ -287,6 +303,8 @@ impl Config {
         let mut num = toml::Table::new();
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
+        num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
+        num.insert("viscosity_beta".into(), self.viscosity_beta.into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),

@@ -75,6 +75,8 @@ pub struct State {
     pub wext: Vec<f64>,
     /// Work done on the particle by the body force [J].
     pub wbody: Vec<f64>,
+    /// Work done on the particle by the stabilisation pair forces (hourglass, artificial viscosity, SPEC §12) [J].
+    pub wstab: Vec<f64>,
     pub failed: Vec<bool>,
     /// One bit per CSR pair (bit `k % 32` of word `k / 32`): 1 while the pair is active (SPEC §7).
     pub active: Vec<u32>,
@@ -114,6 +116,7 @@ impl State {
             epdot: vec![0.0; n],
             wext: vec![0.0; n],
             wbody: vec![0.0; n],
+            wstab: vec![0.0; n],
             failed: vec![false; n],
             active,
             kernel: Vec::new(),

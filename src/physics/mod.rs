@@ -5,4 +5,5 @@ pub mod fracture;
 pub mod kernel;
 pub mod kinematics;
 pub mod material;
+pub mod stabilisation;
 pub mod stress;

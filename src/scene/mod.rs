@@ -45,6 +45,8 @@ pub struct Numerics {
     pub xsph_eps: f64,
     /// Ganzenmuller hourglass coefficient (0 = off).
     pub hourglass: f64,
+    /// Monaghan artificial viscosity `[alpha, beta]` (`[0, 0]` = off).
+    pub viscosity: [f64; 2],
     /// CFL number.
     pub cfl: f64,
 }
@@ -146,6 +148,8 @@ pub struct Settings {
     pub h_over_dx: f64,
     pub xsph_eps: f64,
     pub hourglass: f64,
+    /// Monaghan artificial viscosity `[alpha, beta]`.
+    pub viscosity: [f64; 2],
     pub cfl: f64,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -191,6 +195,7 @@ impl Scene {
                 dx,
                 xsph_eps: set.xsph_eps,
                 hourglass: set.hourglass,
+                viscosity: set.viscosity,
                 cfl: set.cfl,
             },
             x0: layout.x0,

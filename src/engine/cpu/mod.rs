@@ -15,6 +15,7 @@ use crate::loading::{body_means, BodyLoad, BodyLoading};
 use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
 use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
+use crate::physics::stabilisation::{hourglass_pair, viscosity_pair};
 use crate::physics::stress::{update_material_point, MaterialPoint};
 use crate::scene::Scene;
 
@@ -38,6 +39,7 @@ pub struct CpuEngine {
     q_vec: Vec<Vector3<f64>>,
     wext: Vec<f64>,
     wbody: Vec<f64>,
+    wstab: Vec<f64>,
     active: Vec<u32>,
     kernel: Vec<KernelCorrection>,
     /// Particles failed by the last stress pass, for the fracture pass.
@@ -101,6 +103,7 @@ impl CpuEngine {
             q_vec: vec![],
             wext: vec![],
             wbody: vec![],
+            wstab: vec![],
             active: vec![],
             kernel: vec![],
             newly_failed: vec![],
@@ -230,57 +233,61 @@ impl CpuEngine {
         self.newly_failed.extend(newly);
     }
 
-    /// Force pass (SPEC §3, §4): `a^n`, `v^{n+1/2}`, prescribed velocities and their work.
+    /// Force pass (SPEC §3, §4, §12): `a^n` (internal, stabilisation and body forces), then `v^{n+1/2}`,
+    /// prescribed velocities, and the work of the body force, the stabilisation forces and the prescribed
+    /// velocities. The velocity update follows the force loop (the viscosity reads neighbours' `v^{n-1/2}`).
     fn force_pass(&mut self) {
         let topo = topology!(self);
         let sc = &*self.scene;
-        let (dt, alpha) = (self.dt, sc.numerics.hourglass);
-        let (q_mat, q_vec, u, f, youngs) = (&self.q_mat, &self.q_vec, &self.u, &self.f, &self.youngs);
+        let dt = self.dt;
+        let (q_mat, q_vec, u, v, f) = (&self.q_mat, &self.q_vec, &self.u, &self.v, &self.f);
+        let stab = Stabilisation::of(sc, &self.youngs);
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
+        // Per particle: a^n, the stabilisation force (for its work) and the body force per unit mass.
+        let forces: Vec<[Vector3<f64>; 3]> = (0..sc.len())
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map_init(Rows::default, |rows, i| {
+                let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
+                let (qmi, qvi) = (q_mat[i], q_vec[i]);
+                for (j, w, gw) in topo.pairs(i, rows) {
+                    force += ((qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * w) * sc.volume[j];
+                    if stab.on {
+                        fstab += stab.pair(sc, &topo, u, v, f, i, j, w, gw);
+                    }
+                }
+                let body = if loaded { body_force(sc, body_load, i, &u[i]) } else { Vector3::zeros() };
+                [(force + fstab) * (sc.volume[i] / sc.mass[i]) + body, fstab * sc.volume[i], body]
+            })
+            .collect();
         self.acc
             .par_iter_mut()
             .zip(self.v.par_iter_mut())
             .zip(self.wext.par_iter_mut())
             .zip(self.wbody.par_iter_mut())
+            .zip(self.wstab.par_iter_mut())
             .enumerate()
             .with_min_len(CHUNK)
-            .for_each_init(Rows::default, |rows, (i, (((acc, v), wext), wbody))| {
-                let mut force = Vector3::zeros();
-                let (qmi, qvi) = (q_mat[i], q_vec[i]);
-                for (j, w, gw) in topo.pairs(i, rows) {
-                    let mut fij = ((qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * w) * sc.volume[j];
-                    if alpha > 0.0 {
-                        // Ganzenmuller (2015): penalise the pair's deviation from the linear fields of F_i, F_j.
-                        let xij0 = topo.x(j) - topo.x(i);
-                        let du = u[j] - u[i];
-                        let xij = xij0 + du;
-                        let r = xij.norm();
-                        let hsum = f[i] + f[j] - Matrix3::identity() * 2.0;
-                        let delta = (hsum * xij0 - du * 2.0).dot(&xij) / r;
-                        let e = 0.5 * (youngs[sc.material[i] as usize] + youngs[sc.material[j] as usize]);
-                        fij -= xij * (0.5 * alpha * sc.volume[j] * w * e / xij0.norm_squared() * delta / r);
-                    }
-                    force += fij;
-                }
-                *acc = force * (sc.volume[i] / sc.mass[i]);
-                let mut body = Vector3::zeros();
-                if loaded {
-                    body = body_force(sc, body_load, i, &u[i]);
-                    *acc += body;
-                }
-                let v_pred = *v + *acc * dt;
+            .for_each(|(i, ((((acc, v), wext), wbody), wstab))| {
+                let [a, fstab, body] = forces[i];
+                *acc = a;
+                let v_pred = *v + a * dt;
                 if loaded {
                     *wbody += sc.mass[i] * dt * body.dot(&((*v + v_pred) * 0.5));
                 }
-                match sc.prescribed[i] {
+                let v_new = match sc.prescribed[i] {
                     Some(vb) => {
                         let vb = v3(&vb);
                         *wext += sc.mass[i] * (vb - v_pred).dot(&((*v + vb) * 0.5));
-                        *v = vb;
+                        vb
                     }
-                    None => *v = v_pred,
+                    None => v_pred,
+                };
+                if stab.on {
+                    *wstab += dt * fstab.dot(&((*v + v_new) * 0.5));
                 }
+                *v = v_new;
             });
     }
 
@@ -311,6 +318,64 @@ impl CpuEngine {
             }
             *u += vhat * dt;
         });
+    }
+}
+
+/// The stabilisation pair forces of a scene (SPEC §12) with their per-material constants.
+struct Stabilisation<'a> {
+    on: bool,
+    hourglass: f64,
+    viscosity: [f64; 2],
+    youngs: &'a [f64],
+    /// Longitudinal wave speed per material at its reference density.
+    wave_speed: Vec<f64>,
+}
+
+impl<'a> Stabilisation<'a> {
+    fn of(sc: &Scene, youngs: &'a [f64]) -> Self {
+        let (hourglass, viscosity) = (sc.numerics.hourglass, sc.numerics.viscosity);
+        Stabilisation {
+            on: hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0),
+            hourglass,
+            viscosity,
+            youngs,
+            wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
+        }
+    }
+
+    /// The hourglass and viscosity force on `i` from the pair `(i, j)` before the `V_i` factor. Failed
+    /// particles have no pairs, so none of them enters.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn pair(
+        &self,
+        sc: &Scene,
+        topo: &Topology,
+        u: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &[Matrix3<f64>],
+        i: usize,
+        j: usize,
+        w: f64,
+        gw: Vector3<f64>,
+    ) -> Vector3<f64> {
+        let (mi, mj) = (sc.material[i] as usize, sc.material[j] as usize);
+        let xij0 = topo.x(j) - topo.x(i);
+        let du = u[j] - u[i];
+        let mut out = Vector3::zeros();
+        if self.hourglass > 0.0 {
+            let hsum = f[i] + f[j] - Matrix3::identity() * 2.0;
+            let e = 0.5 * (self.youngs[mi] + self.youngs[mj]);
+            out += hourglass_pair(xij0, du, &hsum, sc.volume[j], w, e, self.hourglass);
+        }
+        let [a, b] = self.viscosity;
+        if a > 0.0 || b > 0.0 {
+            let rho0 = 0.5 * (sc.materials[mi].density + sc.materials[mj].density);
+            let c = 0.5 * (self.wave_speed[mi] + self.wave_speed[mj]);
+            // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
+            out += viscosity_pair(-(xij0 + du), v[i] - v[j], -gw.norm(), sc.volume[j], rho0, c, sc.numerics.h, a, b);
+        }
+        out
     }
 }
 
@@ -361,6 +426,7 @@ impl Engine for CpuEngine {
             .collect();
         self.wext = st.wext.clone();
         self.wbody = st.wbody.clone();
+        self.wstab = st.wstab.clone();
         self.loading = st.loading.clone();
         self.failures = st.failed.iter().filter(|&&f| f).count() as u64;
         self.active = st.active.clone();
@@ -422,6 +488,7 @@ impl Engine for CpuEngine {
             epdot: self.mp.iter().map(|m| m.epdot).collect(),
             wext: self.wext.clone(),
             wbody: self.wbody.clone(),
+            wstab: self.wstab.clone(),
             failed: self.mp.iter().map(|m| m.failed).collect(),
             active: self.active.clone(),
             kernel: self.kernel.clone(),

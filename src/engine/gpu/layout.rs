@@ -57,7 +57,7 @@ pub const KERN_ROWS: usize = 4;
 pub const MAT_ROWS: usize = 3;
 pub const STRESS_ROWS: usize = 2;
 
-/// WGSL `struct Params` (uniform, 80 bytes).
+/// WGSL `struct Params` (uniform, 96 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Params {
@@ -92,9 +92,13 @@ pub struct Params {
     /// reassociate, as SPIR-V drivers are unless told otherwise, which WGSL cannot say; Mesa's lavapipe
     /// does it, and sees through a multiplication by a uniform 1.0).
     pub opaque_zero: u32,
+    /// Monaghan artificial viscosity `alpha`, `beta` (SPEC §12).
+    pub visc_a: f32,
+    pub visc_b: f32,
+    pub pad: [u32; 2],
 }
 
-const _: () = assert!(std::mem::size_of::<Params>() == 80);
+const _: () = assert!(std::mem::size_of::<Params>() == 96);
 
 impl Params {
     pub fn new(scene: &Scene, dt: f64) -> Self {
@@ -126,6 +130,9 @@ impl Params {
             body_groups: scene.bodies.iter().map(|b| (b.range.len() as u32).div_ceil(LOADING_BLOCK)).max().unwrap_or(0).max(1),
             dt_lo: (dt - dt as f32 as f64) as f32,
             opaque_zero: 0,
+            visc_a: scene.numerics.viscosity[0] as f32,
+            visc_b: scene.numerics.viscosity[1] as f32,
+            pad: [0; 2],
         }
     }
 

@@ -263,8 +263,10 @@ impl ForcePass {
         ))
     }
 
+    /// `main` (forces, acceleration, work), then `integrate` (velocities).
     pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
         self.0.record(enc, 0, n);
+        self.0.record(enc, 1, n);
     }
 }
 

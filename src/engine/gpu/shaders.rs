@@ -16,7 +16,7 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
     ("loading.wgsl", include_str!("../../../shaders/loading.wgsl"), &["reduce", "circuit", "heat"]),
     ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
     ("stress.wgsl", include_str!("../../../shaders/stress.wgsl"), &["main", "form_q"]),
-    ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main"]),
+    ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main", "integrate"]),
     ("position.wgsl", include_str!("../../../shaders/position.wgsl"), &["main"]),
     ("fracture.wgsl", include_str!("../../../shaders/fracture.wgsl"), &["decide", "apply"]),
     ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),

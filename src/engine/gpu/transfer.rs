@@ -33,7 +33,7 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     let mut up = Uploader::new(gpu);
     up.items(&b.disp, n, |i| v4(&st.u[i], scene.mass[i]));
     up.items(&b.vel, n, |i| v4(&st.v[i], 0.0));
-    up.items(&b.acc, n, |i| v4(&st.acc[i], 0.0));
+    up.items(&b.acc, n, |i| v4(&st.acc[i], st.wstab[i]));
     up.items(&b.hdef, MAT_ROWS * n, |e| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
         let mut row = row_minus(&st.f[i], r, 1.0);
@@ -177,6 +177,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         epdot: vec![0.0; n],
         wext: vec![0.0; n],
         wbody: vec![0.0; n],
+        wstab: vec![0.0; n],
         failed: vec![false; n],
         active: vec![0; scene.pairs.len().div_ceil(32)],
         loading: Vec::new(),
@@ -189,7 +190,10 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
     let xyz = |x: V4| [x[0] as f64, x[1] as f64, x[2] as f64];
     rb.items(gpu, &b.disp, n, |i, x: V4| st.u[i] = xyz(x));
     rb.items(gpu, &b.vel, n, |i, x: V4| st.v[i] = xyz(x));
-    rb.items(gpu, &b.acc, n, |i, x: V4| st.acc[i] = xyz(x));
+    rb.items(gpu, &b.acc, n, |i, x: V4| {
+        st.acc[i] = xyz(x);
+        st.wstab[i] = x[3] as f64;
+    });
     rb.items(gpu, &b.hdef, MAT_ROWS * n, |e, x: V4| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
         for (c, &h) in x[..3].iter().enumerate() {
