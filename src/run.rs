@@ -5,7 +5,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
-use crate::analysis::{first_non_finite, necks, ring_means, series_row, EnergyLedger, SeriesRow};
+use crate::analysis::divergence::{check_energy, check_state, Divergence};
+use crate::analysis::{necks, ring_means, series_row, EnergyLedger, SeriesRow};
 use crate::config::Config;
 use crate::engine::cpu::CpuEngine;
 use crate::engine::gpu::GpuEngine;
@@ -123,6 +124,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let mut measured: Option<BodyMeans> = None;
     let mut status = "completed";
     let mut message = None;
+    let mut diverged: Option<Divergence> = None;
     let mut done = 0u64;
     let mut next_row = chunk;
     let mut last_dt_update = 0u64;
@@ -146,9 +148,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.observe();
-        if let Some((what, i)) = first_non_finite(&state) {
-            status = "diverged";
-            message = Some(format!("non-finite {what} at particle {i}, detected at step {}", state.step));
+        if let Some(d) = check_state(&scene, &state, dt) {
+            diverged = Some(d);
             break;
         }
         if is_ring && measured.is_none() {
@@ -171,11 +172,16 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         }
         next_row = done + chunk;
         row = series_row(&scene, &state, intact);
-        rows.push(row.values(&scene, ledger.add(&row)));
+        let residual = ledger.add(&row);
+        rows.push(row.values(&scene, residual));
         series.row(rows.last().unwrap()).map_err(io)?;
         max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
         if is_ring {
             ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
+        }
+        if let Some(d) = check_energy(&scene, &state, residual, cfg.max_energy_residual) {
+            diverged = Some(d);
+            break;
         }
         if cfg.dt_update_every > 0 && done - last_dt_update >= cfg.dt_update_every {
             let (v_max, j_max) = speed_and_dilatation(&state);
@@ -202,6 +208,10 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             message = Some(format!("interrupted at step {}", state.step));
             break;
         }
+    }
+    if let Some(d) = &diverged {
+        status = "diverged";
+        message = Some(d.message());
     }
     let wall = started.elapsed().as_secs_f64();
     let (steps, time) = (state.step, state.time);
@@ -250,6 +260,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         energy_residual: ledger.max_residual,
         status: status.to_string(),
         message,
+        diverged_step: diverged.as_ref().map(|d| d.step),
+        diverged_particle: diverged.as_ref().map(|d| d.particle),
+        diverged_quantity: diverged.map(|d| d.quantity),
         kernel_fallbacks: engine.kernel_fallbacks(),
         first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
         first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),

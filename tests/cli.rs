@@ -42,7 +42,9 @@ fn fails(args: &[&str], named: &str, one_line: bool) {
 fn bad_input_exits_2_naming_the_field() {
     fails_naming(&["--case", "bar-5k", "--set", "bar.lenght=3"], "bar.lenght: unknown key");
     fails_naming(&["--case", "bar-5k", "--set", "material.density=-2700"], "material.density = -2700");
-    fails_naming(&["--case", "bar-5k", "--set", "time.cfl=1.5"], "time.cfl = 1.5");
+    fails_naming(&["--case", "bar-5k", "--set", "time.cfl=2.5"], "time.cfl = 2.5");
+    fails_naming(&["--case", "bar-5k", "--set", "bar.disorder=0.5"], "bar.disorder = 0.5: must be in [0, 0.5)");
+    fails_naming(&["--case", "bar-5k", "--set", "numerics.max_energy_residual=-1"], "numerics.max_energy_residual = -1: must be positive");
     fails_naming(&["--case", "bar-5k", "--set", "kernel.mode=cubic"], "kernel.mode = \"cubic\"");
     fails_naming(&["--case", "bar-5k", "--end-time", "3 mm"], "time.end = \"3 mm\"");
     fails_naming(&["--case", "no-such-case"], "no-such-case");
@@ -71,6 +73,9 @@ fn a_short_run_writes_its_outputs() {
     }
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["steps"], 20);
+    for key in ["diverged_step", "diverged_particle", "diverged_quantity"] {
+        assert!(summary[key].is_null(), "{key} is null when not diverged");
+    }
     assert_eq!(summary["engine"], "cpu");
     let series = std::fs::read_to_string(out_dir.join("series.csv")).unwrap();
     let header = series.lines().next().unwrap();
@@ -100,9 +105,14 @@ fn a_diverging_run_stops_and_says_where() {
     assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "diverged");
+    // Named: step, particle and quantity (which criterion of analysis::divergence fires first).
     let msg = summary["message"].as_str().unwrap();
-    assert!(msg.starts_with("non-finite ") && msg.contains("at step"), "{msg}");
+    let (step, particle) = (summary["diverged_step"].as_u64().unwrap(), summary["diverged_particle"].as_u64().unwrap());
+    let quantity = summary["diverged_quantity"].as_str().unwrap();
+    assert!(msg.contains(&format!("at particle {particle}, detected at step {step}")), "{msg}");
+    assert!(["velocity", "displacement", "J", "cfl", "energy_residual"].iter().any(|q| msg.contains(q) && quantity == *q), "{msg} / {quantity}");
     assert!(summary["steps"].as_u64().unwrap() < 1500);
+    assert_eq!(summary["steps"].as_u64(), Some(step));
     assert!(out_dir.join("series.csv").exists());
     let _ = std::fs::remove_dir_all(&out_dir);
 }

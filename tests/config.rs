@@ -16,12 +16,13 @@ fn parse(text: &str, sets: &[&str]) -> Result<Config> {
 
 #[test]
 fn units_and_overrides() {
-    let c = parse("[bar]\nlength = \"11 mm\"\n", &["bar.v_end=100", "time.cfl=0.2", "kernel.mode=corrected"]).unwrap();
+    let c = parse("[bar]\nlength = \"11 mm\"\n", &["bar.v_end=100", "time.cfl=0.2", "kernel.mode=corrected", "bar.disorder=0.2", "numerics.max_energy_residual=0.01"]).unwrap();
     let SceneSpec::Bar(b) = &c.scene else { panic!() };
     assert_eq!(b.length, 11e-3);
     assert_eq!(b.v_end, 100.0);
     assert_eq!(c.cfl, 0.2);
     assert_eq!(c.kernel_mode, KernelMode::Corrected);
+    assert_eq!((b.disorder, c.max_energy_residual), (0.2, 0.01));
     let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
     assert_eq!(round, c);
 }
@@ -29,7 +30,12 @@ fn units_and_overrides() {
 #[test]
 fn errors_name_the_key_and_value() {
     assert_eq!(parse("", &["material.density=-2700"]).unwrap_err().0, "material.density = -2700: must be positive");
-    assert_eq!(parse("", &["time.cfl=1.5"]).unwrap_err().0, "time.cfl = 1.5: must be in (0, 1]");
+    // Up to 2 so that the stress suite's CFL sweep reaches the steps at which runs diverge (tests/stress.rs).
+    assert_eq!(parse("", &["time.cfl=2.5"]).unwrap_err().0, "time.cfl = 2.5: must be in (0, 2]");
+    assert_eq!(parse("", &["time.cfl=0"]).unwrap_err().0, "time.cfl = 0: must be in (0, 2]");
+    assert_eq!(parse("", &["bar.disorder=0.5"]).unwrap_err().0, "bar.disorder = 0.5: must be in [0, 0.5)");
+    assert_eq!(parse("", &["bar.disorder=-0.1"]).unwrap_err().0, "bar.disorder = -0.1: must be in [0, 0.5)");
+    assert_eq!(parse("", &["numerics.max_energy_residual=0"]).unwrap_err().0, "numerics.max_energy_residual = 0: must be positive");
     assert_eq!(parse("", &["bar.lenght=3"]).unwrap_err().0, "bar.lenght: unknown key");
     assert!(parse("", &["bar.length=\"3 us\""]).unwrap_err().0.starts_with("bar.length = \"3 us\": unknown unit"));
     assert_eq!(parse("", &["damage.D_c=1.2"]).unwrap_err().0, "damage.D_c = 1.2: must be in (0, 1)");

@@ -1,5 +1,6 @@
 //! Measurements of a state (SPEC §11): energies, probes, forces. Read-only on scene and state.
 
+pub mod divergence;
 pub mod fracture;
 pub mod necks;
 

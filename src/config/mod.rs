@@ -59,6 +59,8 @@ pub struct Config {
     pub dt_update_every: u64,
     pub xsph_eps: f64,
     pub hourglass: f64,
+    /// An energy residual above this ends the run as `diverged` (SPEC §11: a health figure).
+    pub max_energy_residual: f64,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -68,6 +70,11 @@ pub struct Config {
     pub loading: LoadingConfig,
     pub analysis: AnalysisConfig,
 }
+
+/// The largest `time.cfl` accepted: beyond the leapfrog's limit (about 1 here, see README "Numerical
+/// stability"), so that a CFL sweep can reach the steps at which a run diverges, and have it reported.
+pub const CFL_MAX: f64 = 2.0;
+const CFL_RULE: &str = "must be in (0, 2]";
 
 /// The shipped cases (`configs/*.toml`), embedded in the binary so that `--case NAME` works from any
 /// directory and from an installed binary.
@@ -184,13 +191,14 @@ impl Config {
 
         let time = top.section("time", &empty)?;
         let end_time = time.positive("end", Dim::Time, 40e-6)?;
-        let cfl = time.checked("cfl", Dim::Dimensionless, 0.3, |x| x > 0.0 && x <= 1.0, "must be in (0, 1]")?;
+        let cfl = time.checked("cfl", Dim::Dimensionless, 0.3, |x| x > 0.0 && x <= CFL_MAX, CFL_RULE)?;
         let dt_update_every = time.integer("dt_update_every", 0)?;
         time.finish()?;
 
         let num = top.section("numerics", &empty)?;
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
         let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
+        let max_energy_residual = num.positive("max_energy_residual", Dim::Dimensionless, 0.05)?;
         num.finish()?;
 
         let (model_preset, model) = read_model(&top, &empty)?;
@@ -233,6 +241,7 @@ impl Config {
             dt_update_every,
             xsph_eps,
             hourglass,
+            max_energy_residual,
             model_preset,
             model,
             damage,
@@ -287,6 +296,7 @@ impl Config {
         let mut num = toml::Table::new();
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
+        num.insert("max_energy_residual".into(), self.max_energy_residual.into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),
@@ -430,6 +440,7 @@ fn read_bar(sec: &Section) -> Result<BarSpec> {
         defect: sec.boolean("defect", d.defect)?,
         defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
         defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
+        disorder: sec.checked("disorder", Dim::Dimensionless, d.disorder, |x| (0.0..0.5).contains(&x), "must be in [0, 0.5)")?,
     };
     let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));
     if b.dx > b.thickness.min(b.height) {

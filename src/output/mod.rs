@@ -32,8 +32,14 @@ pub struct Summary {
     pub energy_residual: f64,
     /// `completed`, `diverged` or `interrupted`.
     pub status: String,
-    /// Why a run did not complete (the step and quantity where it diverged).
+    /// Why a run did not complete (the step, particle and quantity where it diverged).
     pub message: Option<String>,
+    /// A diverged run: the step at which it was detected, the particle and the quantity named
+    /// (`velocity`, ... for non-finite values, `J`, `cfl`, `energy_residual`; see `analysis::divergence`).
+    /// Null otherwise.
+    pub diverged_step: Option<u64>,
+    pub diverged_particle: Option<usize>,
+    pub diverged_quantity: Option<String>,
     /// Particles whose `corrected` kernel fell back to `shepard` (SPEC §7).
     pub kernel_fallbacks: usize,
     /// First time some section is crossed by no active pair, detected when failures happen (SPEC §11).

@@ -1,5 +1,7 @@
 //! The notched bar of SPEC §9 (the paper's section 5.2): along `x`, thickness along `y`, height along `z`.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{Layout, Probes, Scene, SceneKind, Settings};
@@ -21,6 +23,10 @@ pub struct BarSpec {
     pub defect_length: f64,
     /// Defect depth into the thickness from the face `y = 0`.
     pub defect_depth: f64,
+    /// Random particle disorder, a fraction of `dx`: each reference position is moved by a uniform random
+    /// vector in `[-a, a]^3`, `a = disorder dx`, seeded by `damage.seed` (0: the regular lattice).
+    #[serde(default)]
+    pub disorder: f64,
 }
 
 impl Default for BarSpec {
@@ -35,6 +41,7 @@ impl Default for BarSpec {
             defect: true,
             defect_length: 0.25e-3,
             defect_depth: 0.25e-3,
+            disorder: 0.0,
         }
     }
 }
@@ -51,14 +58,24 @@ impl BarSpec {
     }
 }
 
+/// The ChaCha8 stream of the disorder draws (the Weibull initial damage uses stream 0 of the same seed).
+pub const DISORDER_STREAM: u64 = 7;
+
 /// Particles at the centres of a cubic lattice of spacing `dx`; the defect particles get the material
-/// with `B = 0` (SPEC §9).
+/// with `B = 0` (SPEC §9). With `disorder > 0` each particle is then displaced at random (ChaCha8
+/// stream [`DISORDER_STREAM`] seeded by `damage.seed`, three draws per particle in lattice order: the same scene on every
+/// engine and machine); which set a particle belongs to (grips, defect, probes) and its initial velocity
+/// are decided from its undisturbed lattice position, so that disorder moves particles, not the sets.
+/// Masses stay equal (SPEC §1); the neighbour lists are built from the displaced positions.
 pub fn build(spec: &BarSpec, set: &Settings) -> Scene {
     let dx = spec.dx;
     let (nx, ny, nz) = (cells(spec.length, dx), cells(spec.thickness, dx), cells(spec.height, dx));
     let n = nx * ny * nz;
     let mid = 0.5 * spec.length;
     let (lo, hi) = (spec.grip, spec.length - spec.grip);
+    let a = spec.disorder * dx;
+    let mut rng = ChaCha8Rng::seed_from_u64(set.damage.seed);
+    rng.set_stream(DISORDER_STREAM); // not the stream of the initial damage drawn from the same seed
     let mut layout = Layout {
         x0: Vec::with_capacity(n),
         mass: set.material.density * spec.length * spec.thickness * spec.height / n as f64,
@@ -78,7 +95,8 @@ pub fn build(spec: &BarSpec, set: &Settings) -> Scene {
             for k in 0..nz {
                 let z = (k as f64 + 0.5) * dx;
                 let idx = layout.x0.len() as u32;
-                layout.x0.push([x, y, z]);
+                let mut jitter = || if a > 0.0 { rng.random_range(-a..=a) } else { 0.0 };
+                layout.x0.push([x + jitter(), y + jitter(), z + jitter()]);
                 let in_defect = spec.defect && (x - mid).abs() < 0.5 * spec.defect_length && y < spec.defect_depth;
                 layout.material.push(in_defect as u32);
                 let vx = spec.v_end * ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
