@@ -62,10 +62,10 @@ impl BarSpec {
 pub const DISORDER_STREAM: u64 = 7;
 
 /// Particles at the centres of a cubic lattice of spacing `dx`; the defect particles get the material
-/// with `B = 0` (SPEC §9). With `disorder > 0` each particle is then displaced at random (ChaCha8
-/// stream [`DISORDER_STREAM`] seeded by `damage.seed`, three draws per particle in lattice order: the same scene on every
-/// engine and machine); which set a particle belongs to (grips, defect, probes) and its initial velocity
-/// are decided from its undisturbed lattice position, so that disorder moves particles, not the sets.
+/// with `B = 0` (SPEC §9). With `disorder > 0` each particle is then displaced at random (ChaCha8 stream
+/// [`DISORDER_STREAM`] seeded by `damage.seed`, three draws per particle in lattice order: the same scene
+/// on every engine and machine); which set a particle belongs to (grips, defect, probes) and its initial
+/// velocity are decided from its undisturbed lattice position, so that disorder moves particles, not sets.
 /// Masses stay equal (SPEC §1); the neighbour lists are built from the displaced positions.
 pub fn build(spec: &BarSpec, set: &Settings) -> Scene {
     let dx = spec.dx;
