@@ -62,6 +62,8 @@ pub struct Config {
     /// Monaghan artificial viscosity `(alpha, beta)` (0, 0 = off).
     pub viscosity_alpha: f64,
     pub viscosity_beta: f64,
+    /// An energy residual above this ends the run as `diverged` (SPEC §11: a health figure).
+    pub max_energy_residual: f64,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -71,6 +73,11 @@ pub struct Config {
     pub loading: LoadingConfig,
     pub analysis: AnalysisConfig,
 }
+
+/// The largest `time.cfl` accepted: beyond the leapfrog's limit (about 1 here, see README "Numerical
+/// stability"), so that a CFL sweep can reach the steps at which a run diverges, and have it reported.
+pub const CFL_MAX: f64 = 2.0;
+const CFL_RULE: &str = "must be in (0, 2]";
 
 /// The shipped cases (`configs/*.toml`), embedded in the binary so that `--case NAME` works from any
 /// directory and from an installed binary.
@@ -187,7 +194,7 @@ impl Config {
 
         let time = top.section("time", &empty)?;
         let end_time = time.positive("end", Dim::Time, 40e-6)?;
-        let cfl = time.checked("cfl", Dim::Dimensionless, 0.3, |x| x > 0.0 && x <= 1.0, "must be in (0, 1]")?;
+        let cfl = time.checked("cfl", Dim::Dimensionless, 0.3, |x| x > 0.0 && x <= CFL_MAX, CFL_RULE)?;
         let dt_update_every = time.integer("dt_update_every", 0)?;
         time.finish()?;
 
@@ -196,6 +203,7 @@ impl Config {
         let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
         let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
         let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
+        let max_energy_residual = num.positive("max_energy_residual", Dim::Dimensionless, 0.05)?;
         num.finish()?;
         if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
             // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
@@ -248,6 +256,7 @@ impl Config {
             hourglass,
             viscosity_alpha,
             viscosity_beta,
+            max_energy_residual,
             model_preset,
             model,
             damage,
@@ -305,6 +314,7 @@ impl Config {
         num.insert("hourglass".into(), self.hourglass.into());
         num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
         num.insert("viscosity_beta".into(), self.viscosity_beta.into());
+        num.insert("max_energy_residual".into(), self.max_energy_residual.into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),
@@ -448,6 +458,7 @@ fn read_bar(sec: &Section) -> Result<BarSpec> {
         defect: sec.boolean("defect", d.defect)?,
         defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
         defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
+        disorder: sec.checked("disorder", Dim::Dimensionless, d.disorder, |x| (0.0..0.5).contains(&x), "must be in [0, 0.5)")?,
     };
     let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));
     if b.dx > b.thickness.min(b.height) {
