@@ -19,7 +19,7 @@ use crate::physics::material::Material;
 use crate::physics::stress::ModelSwitches;
 use crate::scene::bar::BarSpec;
 use crate::scene::ring::RingSpec;
-use crate::scene::{Scene, Settings};
+use crate::scene::{Renormalisation, Scene, Settings};
 
 /// The geometry of a case.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,6 +59,8 @@ pub struct Config {
     pub dt_update_every: u64,
     pub xsph_eps: f64,
     pub hourglass: f64,
+    /// `numerics.renormalisation` (SPEC §12).
+    pub renormalisation: Renormalisation,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -191,6 +193,10 @@ impl Config {
         let num = top.section("numerics", &empty)?;
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
         let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
+        let renormalisation = match num.choice("renormalisation", &Renormalisation::CHOICES, "recompute")?.as_str() {
+            "continuous" => Renormalisation::Continuous,
+            _ => Renormalisation::Recompute,
+        };
         num.finish()?;
 
         let (model_preset, model) = read_model(&top, &empty)?;
@@ -233,6 +239,7 @@ impl Config {
             dt_update_every,
             xsph_eps,
             hourglass,
+            renormalisation,
             model_preset,
             model,
             damage,
@@ -259,10 +266,12 @@ impl Config {
 
     /// Builds the scene: particles, reference pairs, initial damage.
     pub fn build_scene(&self) -> Scene {
-        match &self.scene {
+        let mut scene = match &self.scene {
             SceneSpec::Bar(b) => crate::scene::bar::build(b, &self.settings()),
             SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings(), self.loading.radial_velocity, self.loading.spec()),
-        }
+        };
+        scene.numerics.renormalisation = self.renormalisation;
+        scene
     }
 
     /// The fully resolved case as TOML, SI values (what `DIR/config.toml` holds).
@@ -287,6 +296,7 @@ impl Config {
         let mut num = toml::Table::new();
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
+        num.insert("renormalisation".into(), self.renormalisation.as_str().into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),

@@ -55,6 +55,9 @@ pub struct State {
     pub f: Vec<[f64; 9]>,
     /// Its rate `Fdot` [1/s].
     pub fdot: Vec<[f64; 9]>,
+    /// The offset `F_off` in `F = I + H + F_off` (`numerics.renormalisation = "continuous"`, SPEC §12):
+    /// the sum of the jumps `H_old - H_new` of the particle's renormalisations; zero otherwise.
+    pub f_offset: Vec<[f64; 9]>,
     /// Deviatoric Cauchy stress [Pa].
     pub s: Vec<[f64; 6]>,
     /// Pressure [Pa], compression positive.
@@ -104,6 +107,7 @@ impl State {
             acc: vec![[0.0; 3]; n],
             f: vec![eye; n],
             fdot: vec![[0.0; 9]; n],
+            f_offset: vec![[0.0; 9]; n],
             s: vec![[0.0; 6]; n],
             p: vec![0.0; n],
             ep: vec![0.0; n],

@@ -47,6 +47,30 @@ pub struct Numerics {
     pub hourglass: f64,
     /// CFL number.
     pub cfl: f64,
+    /// What `F` does when a particle's kernel is renormalised after pair removal (SPEC §7, §12).
+    pub renormalisation: Renormalisation,
+}
+
+/// Config `numerics.renormalisation` (SPEC §12): after pair removal changes a particle's kernel, `F` is
+/// either recomputed from the total displacement with the new kernel (`recompute`: `F`, `J` and the pressure
+/// jump), or kept continuous (`continuous`): the jump `H_old - H_new` at the renormalisation is added to a
+/// per-particle offset `F_off` (`State::f_offset`), and every deformation pass forms `F = I + H + F_off`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Renormalisation {
+    #[default]
+    Recompute,
+    Continuous,
+}
+
+impl Renormalisation {
+    pub const CHOICES: [&'static str; 2] = ["recompute", "continuous"];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Renormalisation::Recompute => "recompute",
+            Renormalisation::Continuous => "continuous",
+        }
+    }
 }
 
 /// One body of a scene: a contiguous range of particles that share no pair with any other body, with its
@@ -192,6 +216,7 @@ impl Scene {
                 xsph_eps: set.xsph_eps,
                 hourglass: set.hourglass,
                 cfl: set.cfl,
+                renormalisation: Renormalisation::Recompute,
             },
             x0: layout.x0,
             mass: vec![layout.mass; n],

@@ -16,7 +16,7 @@ use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
 use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
 use crate::physics::stress::{update_material_point, MaterialPoint};
-use crate::scene::Scene;
+use crate::scene::{Renormalisation, Scene};
 
 pub struct CpuEngine {
     scene: Arc<Scene>,
@@ -32,6 +32,8 @@ pub struct CpuEngine {
     acc: Vec<Vector3<f64>>,
     f: Vec<Matrix3<f64>>,
     fdot: Vec<Matrix3<f64>>,
+    /// `F_off` (State::f_offset): `F = I + H + F_off`.
+    f_off: Vec<Matrix3<f64>>,
     mp: Vec<MaterialPoint>,
     /// `Q_i = P_i L_i` and `q_i = P_i c_i`, formed by the stress pass for the force pass.
     q_mat: Vec<Matrix3<f64>>,
@@ -96,6 +98,7 @@ impl CpuEngine {
             acc: vec![],
             f: vec![],
             fdot: vec![],
+            f_off: vec![],
             mp: vec![],
             q_mat: vec![],
             q_vec: vec![],
@@ -153,11 +156,30 @@ impl CpuEngine {
         for &k in &removed {
             self.active[k >> 5] &= !(1u32 << (k & 31));
         }
+        let continuous = sc.numerics.renormalisation == Renormalisation::Continuous;
         for i in touched_particles(&sc.pairs, &removed) {
             let i = i as usize;
             self.kernel[i] = self.kernel_of(i);
+            if continuous && !self.mp[i].failed {
+                // F stays continuous (SPEC §12): `F - I - F_off` is `H_old`, this step's deformation pass
+                // with the old kernel and the current u (the fracture pass follows it with u unchanged);
+                // F_off takes up `H_old - H_new`, so that `I + H_new + F_off` is the F of before.
+                let h_new = self.displacement_gradient(i);
+                self.f_off[i] = self.f[i] - Matrix3::identity() - h_new;
+            }
             (self.q_mat[i], self.q_vec[i]) = self.stress_products(i);
         }
+    }
+
+    /// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` over the active pairs with the current kernel (SPEC §2).
+    fn displacement_gradient(&self, i: usize) -> Matrix3<f64> {
+        let topo = topology!(self);
+        let mut rows = Rows::default();
+        let mut su = GradientSums::default();
+        for (j, w, gw) in topo.pairs(i, &mut rows) {
+            su.add(self.u[j] - self.u[i], self.scene.volume[j], w, gw);
+        }
+        su.gradient(&self.kernel[i])
     }
 
     /// Loading pass (SPEC §8), scenes with currents only: each body's mass-weighted mean radius, radial
@@ -181,7 +203,7 @@ impl CpuEngine {
     /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
     fn deformation_pass(&mut self) {
         let topo = topology!(self);
-        let (u, v, kernel, mp, vol) = (&self.u, &self.v, &self.kernel, &self.mp, &self.scene.volume);
+        let (u, v, kernel, mp, vol, f_off) = (&self.u, &self.v, &self.kernel, &self.mp, &self.scene.volume, &self.f_off);
         self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each_init(Rows::default, |rows, (i, (f, fdot))| {
             if mp[i].failed {
                 return;
@@ -192,7 +214,7 @@ impl CpuEngine {
                 su.add(u[j] - ui, vol[j], w, gw);
                 sv.add(v[j] - vi, vol[j], w, gw);
             }
-            *f = Matrix3::identity() + su.gradient(&kernel[i]);
+            *f = Matrix3::identity() + su.gradient(&kernel[i]) + f_off[i];
             *fdot = sv.gradient(&kernel[i]);
         });
     }
@@ -346,6 +368,7 @@ impl Engine for CpuEngine {
         self.acc = st.acc.iter().map(v3).collect();
         self.f = st.f.iter().map(m3).collect();
         self.fdot = st.fdot.iter().map(m3).collect();
+        self.f_off = if st.f_offset.len() == st.len() { st.f_offset.iter().map(m3).collect() } else { vec![Matrix3::zeros(); st.len()] };
         self.mp = (0..st.len())
             .map(|i| MaterialPoint {
                 s: sym_in(&st.s[i]),
@@ -412,6 +435,7 @@ impl Engine for CpuEngine {
             acc: self.acc.iter().map(o3).collect(),
             f: self.f.iter().map(m3_out).collect(),
             fdot: self.fdot.iter().map(m3_out).collect(),
+            f_offset: self.f_off.iter().map(m3_out).collect(),
             s: self.mp.iter().map(|m| sym_out(&m.s)).collect(),
             p: self.mp.iter().map(|m| m.p).collect(),
             ep: self.mp.iter().map(|m| m.ep).collect(),
