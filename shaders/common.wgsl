@@ -74,6 +74,8 @@ const MAX_BODIES: u32 = 256u;
 const MODEL_DAMAGE: u32 = 1u;
 const MODEL_EXTRA_RATE: u32 = 2u;
 const MODEL_HEATING: u32 = 4u;
+/// Not a model switch: `numerics.renormalisation = "continuous"` (layout::MODEL_CONTINUOUS_F).
+const MODEL_CONTINUOUS_F: u32 = 8u;
 
 const KERNEL_CORRECTED: u32 = 1u;
 const MIN_CORRECTED_NEIGHBOURS: u32 = 6u;

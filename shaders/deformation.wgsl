@@ -12,6 +12,8 @@
 @group(0) @binding(9) var<storage, read> materials: array<Material>;
 @group(0) @binding(10) var<storage, read_write> hdef: array<vec4f>;
 @group(0) @binding(11) var<storage, read_write> fdot: array<vec4f>;
+/// `F_off` (3 rows per particle): `F = I + H + F_off` (SPEC §12; zero unless renormalisation is continuous).
+@group(0) @binding(12) var<storage, read> f_off: array<vec4f>;
 
 /// `A L^T + b (x) c`, the normalised gradient of raw sums (SPEC §1, §2; mirrors
 /// physics::kinematics::GradientSums::gradient).
@@ -57,10 +59,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let k2 = kern[4u * i + 2u];
     let l = mat_rows(k0.xyz, k1.xyz, k2.xyz);
     let c = vec3f(k0.w, k1.w, k2.w);
-    let h = normalised_gradient(au, bu, l, c);
+    let b = 3u * i;
+    let h = normalised_gradient(au, bu, l, c) + mat_rows(f_off[b].xyz, f_off[b + 1u].xyz, f_off[b + 2u].xyz);
     let fd = normalised_gradient(av, bv, l, c);
     let rho = materials[flags[i] & FLAG_MATERIAL].density / (1.0 + det_minus_one(h));
-    let b = 3u * i;
     hdef[b] = vec4f(row(h, 0u), rho);
     hdef[b + 1u] = vec4f(row(h, 1u), 0.0);
     hdef[b + 2u] = vec4f(row(h, 2u), 0.0);

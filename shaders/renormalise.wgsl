@@ -14,6 +14,31 @@
 @group(0) @binding(9) var<storage, read_write> touch_bits: array<atomic<u32>>;
 @group(0) @binding(10) var<storage, read_write> kern: array<vec4f>;
 @group(0) @binding(11) var<storage, read_write> qmat: array<vec4f>;
+@group(0) @binding(12) var<storage, read> disp: array<vec4f>;
+/// `F_off` (3 rows per particle, deformation.wgsl), written here when renormalisation is continuous.
+@group(0) @binding(13) var<storage, read_write> f_off: array<vec4f>;
+
+/// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` over the active pairs with the kernel rows `kr` (deformation.wgsl's
+/// sum for `u`; CpuEngine::displacement_gradient).
+fn displacement_gradient(i: u32, kr: array<vec4f, 4>) -> mat3x3f {
+    let xi = pos0[i].xyz;
+    let ui = disp[i].xyz;
+    var a = mat3x3f();
+    var b = vec3f(0.0);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        if (!bit_set(active_bits[k >> 5u], k)) {
+            continue;
+        }
+        let j = nbr[k];
+        let xj = pos0[j];
+        let kw = kernel_pair(xi - xj.xyz, params.inv_h, params.w_norm);
+        let du = (disp[j].xyz - ui) * xj.w;
+        a += outer(du, kw.xyz);
+        b += du * kw.w;
+    }
+    let l = mat_rows(kr[0].xyz, kr[1].xyz, kr[2].xyz);
+    return a * transpose(l) + outer(b, vec3f(kr[0].w, kr[1].w, kr[2].w));
+}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
@@ -27,6 +52,14 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     // Q = P L, q = P c with the new kernel (stress.wgsl's store_q; CpuEngine::stress_products).
     var q = array<vec4f, 3>(vec4f(0.0), vec4f(0.0), vec4f(0.0));
     let h = mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
+    if ((params.model & MODEL_CONTINUOUS_F) != 0u && (flags[i] & FLAG_FAILED) == 0u) {
+        // F stays continuous (SPEC §12; CpuEngine::fracture_pass): `hdef - F_off` is H_old (this step's
+        // deformation pass, old kernel, current u), so F_off becomes `hdef - H_new`.
+        let dh = h - displacement_gradient(i, kr);
+        f_off[3u * i] = vec4f(row(dh, 0u), 0.0);
+        f_off[3u * i + 1u] = vec4f(row(dh, 1u), 0.0);
+        f_off[3u * i + 2u] = vec4f(row(dh, 2u), 0.0);
+    }
     if ((flags[i] & FLAG_FAILED) == 0u && 1.0 + det_minus_one(h) != 0.0) {
         let s0 = stress[2u * i];
         let s1 = stress[2u * i + 1u];

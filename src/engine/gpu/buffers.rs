@@ -19,7 +19,8 @@ const FLUSH: u64 = 32 << 20;
 
 /// Every buffer, named after what it holds. Per particle unless noted:
 /// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, 0) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
-/// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
+/// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot ·
+/// `f_off` 3 rows of `F_off` (State::f_offset; written by renormalise.wgsl, `numerics.renormalisation`) · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
 /// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, wbody) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
 /// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*: material, prescribed, failed, body index).
 /// Pairs: `offsets` (N+1), `nbr`, `active` (one bit per pair, exactly `State::active`; a plain u32 storage
@@ -43,6 +44,7 @@ pub struct Buffers {
     pub bcvel: wgpu::Buffer,
     pub hdef: wgpu::Buffer,
     pub fdot: wgpu::Buffer,
+    pub f_off: wgpu::Buffer,
     pub stress: wgpu::Buffer,
     pub scal: wgpu::Buffer,
     pub scal2: wgpu::Buffer,
@@ -153,6 +155,8 @@ impl Buffers {
             bcvel: vec4s("bcvel", 1),
             hdef: vec4s("hdef", MAT_ROWS as u64),
             fdot: vec4s("fdot", MAT_ROWS as u64),
+            // As large as hdef (checked against the binding limit above).
+            f_off: vec4s("f_off", MAT_ROWS as u64),
             stress: vec4s("stress", STRESS_ROWS as u64),
             scal: vec4s("scal", 1),
             scal2: vec4s("scal2", 1),

@@ -87,6 +87,8 @@ impl FracturePass {
                 (ReadWrite, &b.touch_bits),
                 (ReadWrite, &b.kern),
                 (ReadWrite, &b.qmat),
+                (Read, &b.disp),
+                (ReadWrite, &b.f_off),
             ],
         );
         let table_entries = table.len() - (scene.len() + 1);

@@ -40,6 +40,8 @@ pub const COUNTERS: usize = 4;
 pub const MODEL_DAMAGE: u32 = 1;
 pub const MODEL_EXTRA_RATE: u32 = 2;
 pub const MODEL_HEATING: u32 = 4;
+/// And one numerics switch in the same word: `numerics.renormalisation = "continuous"` (SPEC §12).
+pub const MODEL_CONTINUOUS_F: u32 = 8;
 
 /// Half-width, in units of `dx`, of the band about the truncated cone's surface (SPEC §7) inside which the
 /// gpu fracture pass does not trust its f32 margins and takes the f64 decision from the host-built cone
@@ -112,7 +114,8 @@ impl Params {
             },
             model: (if m.damage { MODEL_DAMAGE } else { 0 })
                 | (if m.strain_rate_extra_term { MODEL_EXTRA_RATE } else { 0 })
-                | (if m.plastic_work_heating { MODEL_HEATING } else { 0 }),
+                | (if m.plastic_work_heating { MODEL_HEATING } else { 0 })
+                | (if scene.numerics.renormalisation == crate::scene::Renormalisation::Continuous { MODEL_CONTINUOUS_F } else { 0 }),
             n_materials: scene.materials.len() as u32,
             xsph_eps: scene.numerics.xsph_eps as f32,
             hourglass: scene.numerics.hourglass as f32,

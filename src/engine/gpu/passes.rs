@@ -187,6 +187,7 @@ impl DeformationPass {
                 (Read, &b.materials),
                 (ReadWrite, &b.hdef),
                 (ReadWrite, &b.fdot),
+                (Read, &b.f_off),
             ],
         ))
     }

@@ -45,6 +45,8 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
         row
     });
     up.items(&b.fdot, MAT_ROWS * n, |e| row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0));
+    let with_offset = st.f_offset.len() == n;
+    up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { [0.0; 4] });
     up.items(&b.stress, STRESS_ROWS * n, |e| {
         let (i, s) = (e / STRESS_ROWS, &st.s[e / STRESS_ROWS]);
         if e % STRESS_ROWS == 0 {
@@ -167,6 +169,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         acc: vec![[0.0; 3]; n],
         f: vec![[0.0; 9]; n],
         fdot: vec![[0.0; 9]; n],
+        f_offset: vec![[0.0; 9]; n],
         s: vec![[0.0; 6]; n],
         p: vec![0.0; n],
         ep: vec![0.0; n],
@@ -200,6 +203,12 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
         for (c, &fd) in x[..3].iter().enumerate() {
             st.fdot[i][3 * r + c] = fd as f64;
+        }
+    });
+    rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
+        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+        for (c, &o) in x[..3].iter().enumerate() {
+            st.f_offset[i][3 * r + c] = o as f64;
         }
     });
     rb.items(gpu, &b.stress, STRESS_ROWS * n, |e, x: V4| {
