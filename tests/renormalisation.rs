@@ -1,0 +1,149 @@
+//! `F` across a renormalisation (SPEC §7, §12): a block in a prescribed displacement field, one interior
+//! particle failed, and `J = det F` of every surviving particle before (Deformation pass) and after
+//! (Fracture pass, then Deformation pass again, with `u` unchanged). With `numerics.renormalisation =
+//! "recompute"` the changed kernels of the particles around the failure change their `F` (the "jump"
+//! printed below, and the equation-of-state pressure jump it gives); with `"continuous"` `F` must not move.
+//!
+//! Two fields: the uniform stretch `u = (F0 - I) X` asked for, which the `corrected` kernel reproduces
+//! exactly with any neighbour set (so it shows no jump in that mode: its jump needs a non-linear field),
+//! and the same plus a quadratic part (a bending-like `u_x += b y^2`, `u_y += b x z`).
+//!
+//! Run with `WGPU_BACKEND=vulkan cargo test --release --test renormalisation -- --nocapture` for the figures.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{gpu_engine, small_bar};
+use nalgebra::{Matrix3, Vector3};
+use ringsph::engine::cpu::CpuEngine;
+use ringsph::engine::{Engine, Pass, State};
+use ringsph::physics::material::mie_gruneisen_pressure;
+use ringsph::scene::Scene;
+
+/// 1% stretch along the bar with a lateral contraction and a little shear.
+const F0: [f64; 9] = [1.01, 0.002, 0.0, 0.0, 0.997, 0.001, 0.0, 0.0, 0.997];
+/// Coefficient of the quadratic part [1/m]: `b * (1 mm)` = 0.5%.
+const QUAD: f64 = 5.0;
+
+/// Tolerance of `|dJ|` with the remedy on the f64 engine: `F` is continuous by construction, so what
+/// remains is rounding (measured ~1e-16).
+const TOL_CPU: f64 = 1e-6;
+/// Tolerance of `|dJ|` with the remedy on the f32 engine: the offset is formed in f32 from `H` sums of
+/// magnitude 1e-2 that differ in the 7th digit; the figure is printed.
+const TOL_GPU: f64 = 2e-6;
+
+/// A 2 x 1.25 x 1.25 mm block (16 x 10 x 10 particles), model1 (no damage: only the scripted failure).
+fn block(mode: &str, renorm: &str) -> Arc<Scene> {
+    Arc::new(small_bar(
+        2.0,
+        &["bar.thickness=\"1.25 mm\"", "bar.height=\"1.25 mm\"", &format!("kernel.mode={mode}"), &format!("numerics.renormalisation={renorm}")],
+    ))
+}
+
+/// The particle nearest the block's centre (at least 4 spacings inside every face: its whole support and
+/// that of its neighbours are inside the block).
+fn centre(scene: &Scene) -> usize {
+    let (lo, hi) = ringsph::scene::bounds(&scene.x0).unwrap();
+    let c = Vector3::from(std::array::from_fn::<f64, 3, _>(|a| 0.5 * (lo[a] + hi[a])));
+    let i = (0..scene.len()).min_by(|&a, &b| (Vector3::from(scene.x0[a]) - c).norm().total_cmp(&(Vector3::from(scene.x0[b]) - c).norm())).unwrap();
+    assert!(common::interior(scene, i, 4.0), "the block's centre particle is not interior");
+    i
+}
+
+fn displacement(x: &[f64; 3], quadratic: bool) -> [f64; 3] {
+    let f0 = Matrix3::from_row_slice(&F0);
+    let u = (f0 - Matrix3::identity()) * Vector3::from(*x);
+    let q = if quadratic { QUAD } else { 0.0 };
+    [u.x + q * x[1] * x[1], u.y + q * x[0] * x[2], u.z]
+}
+
+fn jacobians(st: &State) -> Vec<f64> {
+    st.f.iter().map(|f| Matrix3::from_row_slice(f).determinant()).collect()
+}
+
+/// What the failure did to the survivors: `(max |dJ|, max |dp| [Pa], particles whose J moved by > 1e-12)`.
+struct Jump {
+    dj: f64,
+    dp: f64,
+    moved: usize,
+}
+
+/// Deformation pass, fail the centre particle, Fracture pass, Deformation pass; the change of J and of
+/// the EOS pressure `p(mu = 1/J - 1, e = 0)` over the particles that have not failed.
+fn measure(engine: &mut dyn Engine, scene: &Scene, quadratic: bool) -> Jump {
+    let mut st = State::initial(scene);
+    st.v = vec![[0.0; 3]; scene.len()];
+    st.u = scene.x0.iter().map(|x| displacement(x, quadratic)).collect();
+    engine.load(&st);
+    engine.run_pass(Pass::Deformation);
+    let mut before = engine.snapshot();
+    let c = centre(scene);
+    before.failed[c] = true;
+    engine.load(&before);
+    engine.run_pass(Pass::Fracture);
+    engine.run_pass(Pass::Deformation);
+    let after = engine.snapshot();
+    assert!(after.active.iter().map(|w| w.count_ones()).sum::<u32>() < before.active.iter().map(|w| w.count_ones()).sum::<u32>(), "no pair was removed");
+    let (j0, j1) = (jacobians(&before), jacobians(&after));
+    let p = |i: usize, j: f64| mie_gruneisen_pressure(scene.mat(i), 1.0 / j - 1.0, 0.0);
+    let mut jump = Jump { dj: 0.0, dp: 0.0, moved: 0 };
+    for i in (0..scene.len()).filter(|&i| !after.failed[i]) {
+        let dj = (j1[i] - j0[i]).abs();
+        jump.dj = jump.dj.max(dj);
+        jump.dp = jump.dp.max((p(i, j1[i]) - p(i, j0[i])).abs());
+        jump.moved += (dj > 1e-12) as usize;
+    }
+    jump
+}
+
+fn report(engine: &str, mode: &str, field: &str, renorm: &str, j: &Jump) {
+    println!("  {engine} {mode:<9} {field:<9} {renorm:<10}  max|dJ| {:9.3e}  max|dp| {:9.3e} Pa  J moved in {} particles", j.dj, j.dp, j.moved);
+}
+
+const FIELDS: [(&str, bool); 2] = [("uniform", false), ("quadratic", true)];
+
+#[test]
+fn continuous_renormalisation_keeps_j_on_cpu() {
+    for mode in ["shepard", "corrected"] {
+        for (field, quadratic) in FIELDS {
+            let mut jumps = Vec::new();
+            for renorm in ["recompute", "continuous"] {
+                let scene = block(mode, renorm);
+                let j = measure(&mut CpuEngine::new(scene.clone()), &scene, quadratic);
+                report("cpu", mode, field, renorm, &j);
+                jumps.push(j);
+            }
+            let (recompute, continuous) = (&jumps[0], &jumps[1]);
+            assert!(continuous.dj < TOL_CPU, "cpu {mode} {field}: |dJ| = {:e} with the remedy", continuous.dj);
+            // Without the remedy the failure must show a jump, except the corrected kernel in a linear field
+            // (its first-order consistency reproduces it with any neighbour set).
+            if mode == "shepard" || quadratic {
+                assert!(recompute.dj > 10.0 * TOL_CPU, "cpu {mode} {field}: no jump without the remedy ({:e}): the measurement sees nothing", recompute.dj);
+            } else {
+                assert!(recompute.dj < 1e-9, "cpu corrected uniform: the corrected kernel should reproduce a linear field ({:e})", recompute.dj);
+            }
+        }
+    }
+}
+
+#[test]
+fn continuous_renormalisation_keeps_j_on_gpu() {
+    for mode in ["shepard", "corrected"] {
+        for (field, quadratic) in FIELDS {
+            for renorm in ["recompute", "continuous"] {
+                let scene = block(mode, renorm);
+                let Some(mut gpu) = gpu_engine(&scene) else { return };
+                let g = measure(&mut gpu, &scene, quadratic);
+                let c = measure(&mut CpuEngine::new(scene.clone()), &scene, quadratic);
+                report("gpu", mode, field, renorm, &g);
+                if renorm == "continuous" {
+                    assert!(g.dj < TOL_GPU, "gpu {mode} {field}: |dJ| = {:e} with the remedy", g.dj);
+                } else {
+                    // The jump itself is the f64 one to f32 accuracy.
+                    assert!((g.dj - c.dj).abs() < TOL_GPU + 1e-3 * c.dj, "gpu {mode} {field}: jump {:e} against the cpu's {:e}", g.dj, c.dj);
+                }
+            }
+        }
+    }
+}
