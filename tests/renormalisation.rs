@@ -29,9 +29,11 @@ const QUAD: f64 = 5.0;
 /// Tolerance of `|dJ|` with the remedy on the f64 engine: `F` is continuous by construction, so what
 /// remains is rounding (measured ~1e-16).
 const TOL_CPU: f64 = 1e-6;
-/// Tolerance of `|dJ|` with the remedy on the f32 engine: the offset is formed in f32 from `H` sums of
-/// magnitude 1e-2 that differ in the 7th digit; the figure is printed.
-const TOL_GPU: f64 = 2e-6;
+/// Tolerance of `|dJ|` on the f32 engine (with the remedy; and between the engines' jumps without it): a
+/// few f32 roundings of `J ~ 1`. Measured on lavapipe: 9e-15 (shepard, uniform) and 4e-14 (quadratic) with
+/// the remedy, as renormalise.wgsl and deformation.wgsl form the same f32 sums; 4e-9 of f32 noise where the
+/// f64 jump is zero (corrected, uniform).
+const TOL_GPU: f64 = 1e-7;
 
 /// A 2 x 1.25 x 1.25 mm block (16 x 10 x 10 particles), model1 (no damage: only the scripted failure).
 fn block(mode: &str, renorm: &str) -> Arc<Scene> {
