@@ -11,6 +11,7 @@ use crate::engine::cpu::CpuEngine;
 use crate::engine::gpu::GpuEngine;
 use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
+use crate::output::failures::FailureLog;
 use crate::output::{write_atomic, RingSummary, Series, Summary};
 use crate::scene::{Scene, SceneKind};
 
@@ -68,7 +69,7 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
 pub const RING_MEASURE_TIME: f64 = 40e-6;
 
 /// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
-/// `summary.json` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
+/// `summary.json`, `failures.csv`, `first_failure.csv` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
@@ -113,6 +114,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let mut row = series_row(&scene, &state, intact);
     rows.push(row.values(&scene, ledger.add(&row)));
     series.row(rows.last().unwrap()).map_err(io)?;
+    let mut failure_log = FailureLog::default();
+    failure_log.output_row(&state);
     let mut max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if is_ring {
         ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
@@ -142,7 +145,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
                 n = before as u64;
             }
         }
-        watch.advance(&mut *engine, &scene, n, state.time, dt)?;
+        watch.advance(&mut *engine, &scene, n, (state.time, state.step, dt), &mut failure_log)?;
         done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.observe();
@@ -173,6 +176,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         row = series_row(&scene, &state, intact);
         rows.push(row.values(&scene, ledger.add(&row)));
         series.row(rows.last().unwrap()).map_err(io)?;
+        failure_log.output_row(&state);
         max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
         if is_ring {
             ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
@@ -236,6 +240,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         series.finish().map_err(io)?;
     }
     drop(state);
+    failure_log.write(&opts.out).map_err(io)?;
     let summary = Summary {
         case: cfg.case.clone(),
         engine: engine.name().to_string(),
@@ -268,7 +273,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 
 /// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
 /// engine's failure counter is cheap to read), the active pairs are searched for a section crossed by none
-/// (SPEC §11). Stops looking once the first cut is found.
+/// (SPEC §11). Stops looking once the first cut is found, but goes on logging the checks with failures.
 struct FractureWatch {
     check: u64,
     failures: u64,
@@ -279,8 +284,9 @@ struct FractureWatch {
 }
 
 impl FractureWatch {
-    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, t0: f64, dt: f64) -> Result<(), String> {
-        if !self.on || self.first.is_some() {
+    /// Advances `steps` from `(t0, step0)` at `dt`.
+    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, (t0, step0, dt): (f64, u64, f64), log: &mut FailureLog) -> Result<(), String> {
+        if !self.on {
             return engine.advance(steps);
         }
         let mut done = 0;
@@ -290,11 +296,14 @@ impl FractureWatch {
             done += k;
             let f = engine.failures();
             if f != self.failures {
+                let t = t0 + done as f64 * dt;
+                log.failed(scene, t, step0 + done, self.failures, f, || engine.observe());
                 self.failures = f;
-                let cuts = crate::analysis::fracture::cut_sections(scene, &engine.active_pairs());
-                if !cuts.is_empty() {
-                    self.first = Some((t0 + done as f64 * dt, cuts));
-                    return engine.advance(steps - done);
+                if self.first.is_none() {
+                    let cuts = crate::analysis::fracture::cut_sections(scene, &engine.active_pairs());
+                    if !cuts.is_empty() {
+                        self.first = Some((t, cuts));
+                    }
                 }
             }
         }
