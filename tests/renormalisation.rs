@@ -149,3 +149,51 @@ fn continuous_renormalisation_keeps_j_on_gpu() {
         }
     }
 }
+
+#[test]
+fn renormalisation_key_is_validated_written_back_and_carried_into_the_scene() {
+    use ringsph::config::{apply_override, Config};
+    use ringsph::scene::Renormalisation;
+    let base = "scene = \"bar\"\n[bar]\nlength = \"2 mm\"\n";
+    let mut t: toml::Table = toml::from_str(base).unwrap();
+    let c = Config::from_table(&t, "x").unwrap();
+    assert_eq!(c.renormalisation, Renormalisation::Recompute, "the default");
+    apply_override(&mut t, "numerics.renormalisation=sideways").unwrap();
+    let e = Config::from_table(&t, "x").unwrap_err().to_string();
+    assert!(e.contains("numerics.renormalisation") && e.contains("sideways") && e.contains("continuous"), "{e}");
+    apply_override(&mut t, "numerics.renormalisation=continuous").unwrap();
+    let c = Config::from_table(&t, "x").unwrap();
+    let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+    assert_eq!(round.renormalisation, Renormalisation::Continuous);
+    assert_eq!(c.build_scene().numerics.renormalisation, Renormalisation::Continuous);
+}
+
+/// CPU (f64) vs GPU (f32) offsets after a renormalisation in a moving, deforming bar: a mid-length slab
+/// failed by script (common::scripted_failure_with), then Deformation (so that the stored F is that of the
+/// current u, as within a step), Fracture and Deformation on both engines from one state.
+#[test]
+fn offsets_agree_between_engines() {
+    for mode in ["kernel.mode=shepard", "kernel.mode=corrected"] {
+        let (scene, st, _) = common::scripted_failure_with(1, &[mode, "numerics.renormalisation=continuous"]);
+        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let mut cpu = CpuEngine::new(scene.clone());
+        let mut out = Vec::new();
+        for e in [&mut cpu as &mut dyn Engine, &mut gpu] {
+            e.load(&st);
+            e.run_pass(Pass::Deformation);
+            let f_before = e.snapshot().f;
+            e.run_pass(Pass::Fracture);
+            e.run_pass(Pass::Deformation);
+            let s = e.snapshot();
+            let df = s.f.iter().zip(&f_before).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs())).fold(0.0, f64::max);
+            out.push((s, df));
+        }
+        let ((c, c_df), (g, g_df)) = (&out[0], &out[1]);
+        let largest = c.f_offset.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = common::rel_diff(&g.f_offset, &c.f_offset);
+        println!("  {mode}: largest |F_off| {largest:.3e}; gpu vs cpu {diff:.3e} (relative); max |dF| over the failure cpu {c_df:.3e}, gpu {g_df:.3e}");
+        assert!(largest > 1e-4, "{mode}: the failure left no offset ({largest:e})");
+        assert!(diff < 1e-4, "{mode}: offsets differ by {diff:e}");
+        assert!(*c_df < 1e-12 && *g_df < 1e-6, "{mode}: F moved across the renormalisation (cpu {c_df:e}, gpu {g_df:e})");
+    }
+}

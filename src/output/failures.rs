@@ -96,7 +96,7 @@ impl FailureLog {
         let mut text = String::from("t_s,particle,material,ep,epdot,p_Pa,s_eq_Pa,D\n");
         if let Some(f) = &self.first {
             for r in &f.rows {
-                let _ = writeln!(text, "{:e},{},{},{:e},{:e},{:e},{:e},{:e}", r[0], f.particle, f.material, r[1], r[2], r[3], r[4], r[5]);
+                let _ = writeln!(text, "{:e},{},{},{:.7e},{:.7e},{:.7e},{:.7e},{:.7e}", r[0], f.particle, f.material, r[1], r[2], r[3], r[4], r[5]);
             }
         }
         write_atomic(dir, "first_failure.csv", text.as_bytes())
