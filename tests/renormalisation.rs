@@ -195,5 +195,12 @@ fn offsets_agree_between_engines() {
         assert!(largest > 1e-4, "{mode}: the failure left no offset ({largest:e})");
         assert!(diff < 1e-4, "{mode}: offsets differ by {diff:e}");
         assert!(*c_df < 1e-12 && *g_df < 1e-6, "{mode}: F moved across the renormalisation (cpu {c_df:e}, gpu {g_df:e})");
+        // The offsets go through a load and back on both engines (f32 on the gpu).
+        gpu.load(c);
+        cpu.load(c);
+        let (gs, cs) = (gpu.snapshot(), cpu.snapshot());
+        assert_eq!(cs.f_offset, c.f_offset, "{mode}: cpu load/snapshot changed the offsets");
+        let trip = common::rel_diff(&gs.f_offset, &c.f_offset);
+        assert!(trip < 1e-6, "{mode}: gpu load/snapshot changed the offsets by {trip:e}");
     }
 }
