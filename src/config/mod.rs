@@ -19,7 +19,7 @@ use crate::physics::material::Material;
 use crate::physics::stress::ModelSwitches;
 use crate::scene::bar::BarSpec;
 use crate::scene::ring::RingSpec;
-use crate::scene::{Scene, Settings};
+use crate::scene::{Renormalisation, Scene, Settings};
 
 /// The geometry of a case.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,6 +64,8 @@ pub struct Config {
     pub viscosity_beta: f64,
     /// An energy residual above this ends the run as `diverged` (SPEC §11: a health figure).
     pub max_energy_residual: f64,
+    /// `numerics.renormalisation` (SPEC §12).
+    pub renormalisation: Renormalisation,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -204,6 +206,10 @@ impl Config {
         let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
         let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
         let max_energy_residual = num.positive("max_energy_residual", Dim::Dimensionless, 0.05)?;
+        let renormalisation = match num.choice("renormalisation", &Renormalisation::CHOICES, "recompute")?.as_str() {
+            "continuous" => Renormalisation::Continuous,
+            _ => Renormalisation::Recompute,
+        };
         num.finish()?;
         if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
             // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
@@ -257,6 +263,7 @@ impl Config {
             viscosity_alpha,
             viscosity_beta,
             max_energy_residual,
+            renormalisation,
             model_preset,
             model,
             damage,
@@ -284,10 +291,12 @@ impl Config {
 
     /// Builds the scene: particles, reference pairs, initial damage.
     pub fn build_scene(&self) -> Scene {
-        match &self.scene {
+        let mut scene = match &self.scene {
             SceneSpec::Bar(b) => crate::scene::bar::build(b, &self.settings()),
             SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings(), self.loading.radial_velocity, self.loading.spec()),
-        }
+        };
+        scene.numerics.renormalisation = self.renormalisation;
+        scene
     }
 
     /// The fully resolved case as TOML, SI values (what `DIR/config.toml` holds).
@@ -315,6 +324,7 @@ impl Config {
         num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
         num.insert("viscosity_beta".into(), self.viscosity_beta.into());
         num.insert("max_energy_residual".into(), self.max_energy_residual.into());
+        num.insert("renormalisation".into(), self.renormalisation.as_str().into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),
