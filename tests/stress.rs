@@ -62,9 +62,10 @@ fn check(name: &str, sets: &[&str], expect: Expect) -> Summary {
 
 /// Without stabilisation the energy residual of these runs is the integrator's own, below 1e-3 x CFL.
 const PLAIN: f64 = 5e-3;
-/// With hourglass control the residual holds the penalty's work, which the ledger does not count yet
-/// (SPEC §12 asks that it does): measured 1.7e-2 to 4.1e-2 with `numerics.hourglass = 1` over 40 us.
-const HOURGLASS: f64 = 0.05;
+/// With hourglass control the ledger counts the penalty's work (SPEC §12), so the same limit holds: measured
+/// 8.9e-5 to 9.6e-4 with `numerics.hourglass = 1` over 40 us (before the penalty's work was counted:
+/// 1.7e-2 to 4.1e-2).
+const HOURGLASS: f64 = PLAIN;
 
 #[test]
 fn cfl_sweep_shepard_completes_to_1_5_and_diverges_at_2() {
@@ -99,7 +100,7 @@ fn cfl_sweep_corrected_completes_to_0_6_and_diverges_from_0_9() {
 #[test]
 fn hourglass_control_keeps_the_corrected_kernel_stable_to_cfl_1() {
     // Hourglass on (corrected kernel, coefficient 1): 0.3, 0.6, 1.0 complete where the plain corrected
-    // kernel diverges from 0.9. Measured residuals 1.67e-2, 1.69e-2, 1.71e-2 (the penalty's uncounted work).
+    // kernel diverges from 0.9. Measured residuals 2.87e-4, 5.74e-4, 9.59e-4.
     for cfl in ["0.3", "0.6", "1.0"] {
         check(&format!("hourglass-cfl{cfl}"), &["kernel.mode=corrected", "numerics.hourglass=1", &format!("time.cfl={cfl}")], Completes(HOURGLASS));
     }
@@ -107,8 +108,7 @@ fn hourglass_control_keeps_the_corrected_kernel_stable_to_cfl_1() {
 
 #[test]
 fn disorder_up_to_20_percent_of_dx_completes() {
-    // Measured: shepard 2.9e-4 (0.1), 2.8e-4 (0.2); corrected + hourglass 9.9e-3, 8.9e-3. (0.45 completes
-    // too: 2.3e-4, 2.8e-2.)
+    // Measured: shepard 2.9e-4 (0.1), 2.8e-4 (0.2); corrected + hourglass 2.88e-4, 2.90e-4.
     for d in ["0.1", "0.2"] {
         let dis = format!("bar.disorder={d}");
         check(&format!("disorder{d}-shepard"), &[&dis], Completes(PLAIN));
@@ -119,7 +119,7 @@ fn disorder_up_to_20_percent_of_dx_completes() {
 #[test]
 fn end_speeds_up_to_1000_m_s_complete_in_both_kernel_modes() {
     // 40 us at 1000 m/s is a nominal strain of 1.9 (model1: no failure). Measured residuals: shepard
-    // 1.45e-4 (500), 7.6e-5 (1000); corrected 1.47e-4, 7.2e-5; corrected + hourglass 3.9e-2, 4.07e-2.
+    // 1.45e-4 (500), 7.6e-5 (1000); corrected 1.47e-4, 7.2e-5; corrected + hourglass 1.55e-4, 8.9e-5.
     for v in ["500", "1000"] {
         let end = format!("bar.v_end={v}");
         check(&format!("v{v}-shepard"), &[&end], Completes(PLAIN));
