@@ -57,6 +57,8 @@ pub struct Config {
     pub cfl: f64,
     /// Re-evaluate the CFL step every this many steps (0: never).
     pub dt_update_every: u64,
+    /// `numerics.preset`: whose defaults the kernel mode and stabilisation took ([`NumericsPreset`]).
+    pub numerics_preset: String,
     pub xsph_eps: f64,
     pub hourglass: f64,
     /// Monaghan artificial viscosity `(alpha, beta)` (0, 0 = off).
@@ -80,6 +82,29 @@ pub struct Config {
 /// stability"), so that a CFL sweep can reach the steps at which a run diverges, and have it reported.
 pub const CFL_MAX: f64 = 2.0;
 const CFL_RULE: &str = "must be in (0, 2]";
+
+/// The defaults of the kernel mode and the stabilisation (`numerics.preset`, SPEC §12): explicit keys
+/// override them. `stabilised` (the default of every case) is what passes the verification and converges
+/// under refinement (README "Numerics: the defaults and why"); `paper` is the paper's own numerics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NumericsPreset {
+    pub name: &'static str,
+    pub kernel_mode: KernelMode,
+    pub hourglass: f64,
+    pub renormalisation: Renormalisation,
+}
+
+impl NumericsPreset {
+    pub const STABILISED: NumericsPreset =
+        NumericsPreset { name: "stabilised", kernel_mode: KernelMode::Corrected, hourglass: 0.3, renormalisation: Renormalisation::Continuous };
+    pub const PAPER: NumericsPreset =
+        NumericsPreset { name: "paper", kernel_mode: KernelMode::Shepard, hourglass: 0.0, renormalisation: Renormalisation::Recompute };
+    pub const CHOICES: [&'static str; 2] = ["stabilised", "paper"];
+
+    pub fn named(name: &str) -> NumericsPreset {
+        if name == "paper" { Self::PAPER } else { Self::STABILISED }
+    }
+}
 
 /// The shipped cases (`configs/*.toml`), embedded in the binary so that `--case NAME` works from any
 /// directory and from an installed binary.
@@ -186,8 +211,13 @@ impl Config {
 
         let (material_preset, material) = read_material(&top.section("material", &empty)?)?;
 
+        // `numerics.preset` first: it gives the defaults of the kernel mode and the stabilisation (SPEC §12).
+        let num = top.section("numerics", &empty)?;
+        let numerics_preset = num.choice("preset", &NumericsPreset::CHOICES, NumericsPreset::STABILISED.name)?;
+        let preset = NumericsPreset::named(&numerics_preset);
+
         let kernel = top.section("kernel", &empty)?;
-        let kernel_mode = match kernel.choice("mode", &["shepard", "corrected"], "shepard")?.as_str() {
+        let kernel_mode = match kernel.choice("mode", &["shepard", "corrected"], preset.kernel_mode.as_str())?.as_str() {
             "corrected" => KernelMode::Corrected,
             _ => KernelMode::Shepard,
         };
@@ -200,23 +230,24 @@ impl Config {
         let dt_update_every = time.integer("dt_update_every", 0)?;
         time.finish()?;
 
-        let num = top.section("numerics", &empty)?;
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
-        let hourglass = num.non_negative("hourglass", Dim::Dimensionless, 0.0)?;
+        let hourglass = num.non_negative("hourglass", Dim::Dimensionless, preset.hourglass)?;
         let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
         let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
         let max_energy_residual = num.positive("max_energy_residual", Dim::Dimensionless, 0.05)?;
-        let renormalisation = match num.choice("renormalisation", &Renormalisation::CHOICES, "recompute")?.as_str() {
+        let renormalisation = match num.choice("renormalisation", &Renormalisation::CHOICES, preset.renormalisation.as_str())?.as_str() {
             "continuous" => Renormalisation::Continuous,
             _ => Renormalisation::Recompute,
         };
+        let hourglass_from = if num.has("hourglass") { String::new() } else { format!(" (the default of numerics.preset = \"{numerics_preset}\")") };
         num.finish()?;
         if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
             // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
             // itself is wrong near free surfaces, so the penalty would act on the kernel's own error.
             return Err(ConfigError(format!(
-                "numerics.hourglass = {hourglass} with kernel.mode = \"shepard\": hourglass control needs kernel.mode = \"corrected\" \
-                 (with shepard, F is wrong near free surfaces and the penalty would act on the kernel's own error); set numerics.hourglass = 0 or kernel.mode = \"corrected\""
+                "numerics.hourglass = {hourglass}{hourglass_from} with kernel.mode = \"shepard\": hourglass control needs kernel.mode = \"corrected\" \
+                 (with shepard, F is wrong near free surfaces and the penalty would act on the kernel's own error); set numerics.hourglass = 0 \
+                 or kernel.mode = \"corrected\" (numerics.preset = \"paper\" sets the paper's numerics as a whole)"
             )));
         }
 
@@ -258,6 +289,7 @@ impl Config {
             end_time,
             cfl,
             dt_update_every,
+            numerics_preset,
             xsph_eps,
             hourglass,
             viscosity_alpha,
@@ -319,6 +351,7 @@ impl Config {
         time.insert("cfl".into(), self.cfl.into());
         time.insert("dt_update_every".into(), (self.dt_update_every as i64).into());
         let mut num = toml::Table::new();
+        num.insert("preset".into(), self.numerics_preset.clone().into());
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
         num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
