@@ -70,7 +70,7 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
 pub const RING_MEASURE_TIME: f64 = 40e-6;
 
 /// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
-/// `summary.json`, `failures.csv`, `first_failure.csv` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
+/// `summary.json`, `failures.csv`, `first_failure.csv`, `profile.csv` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
@@ -223,6 +223,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     // End of run: necks of the final cross-section profile, then (rings) the probes chosen from them.
     let profile = necks::profile(&scene, &state, &bins);
     let neck_bins = necks::find_necks(&profile.area_ratio, cfg.analysis.neck_depth, bins.periodic);
+    crate::output::profile::write_profile(&opts.out, &bins, &profile).map_err(io)?;
     let first_fracture = watch.first.clone();
     let max_damage = (0..scene.len()).filter(|&i| !state.failed[i]).map(|i| state.d[i]).fold(0.0, f64::max);
     let mut header = SeriesRow::header(&scene);

@@ -1,6 +1,7 @@
 //! Run outputs, never half-written: every file is written beside its final name and renamed into place.
 
 pub mod plot;
+pub mod profile;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
