@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod calibrate;
+pub mod compare;
 pub mod config;
 pub mod engine;
 pub mod loading;

@@ -1,4 +1,4 @@
-//! `ringsph-gpu`: run a case, or benchmark an engine on one.
+//! `ringsph-gpu`: run a case, benchmark an engine on one, calibrate the ring circuit, compare runs.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -78,6 +78,20 @@ enum Command {
         #[arg(long)]
         start_from_case: bool,
     },
+    /// Finished runs of one scene kind (e.g. one case at two resolutions) on one figure (DIR/compare.png) and
+    /// a table (DIR/compare.json, markdown on stdout): first fracture, plateau of the outside strain, neck
+    /// strain and shape, and the relative differences against the last (finest) run given
+    Compare {
+        /// Run directories (each with config.toml, summary.json, series.csv; profile.csv for the shape)
+        #[arg(required = true, value_name = "RUN_DIR")]
+        runs: Vec<PathBuf>,
+        /// Output directory [default: runs/compare-<UTC time>]
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// One label per run, comma-separated [default: the directories' names]
+        #[arg(long, value_delimiter = ',')]
+        labels: Vec<String>,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -154,6 +168,21 @@ fn main() -> ExitCode {
                 Ok(()) => ExitCode::SUCCESS,
                 Err(e) if e.starts_with("calibrate: ") => config_error(ConfigError(e)),
                 Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Some(Command::Compare { runs, out, labels }) => {
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("compare-{}", utc_stamp())));
+            match ringsph::compare::compare(&runs, &labels, &out) {
+                Ok((_, table)) => {
+                    print!("{table}");
+                    println!("wrote {} and {}", out.join("compare.png").display(), out.join("compare.json").display());
+                    ExitCode::SUCCESS
+                }
+                Err(ringsph::compare::Error::Refused(e)) => config_error(ConfigError(format!("compare: {e}"))),
+                Err(ringsph::compare::Error::Io(e)) => {
                     eprintln!("error: {e}");
                     ExitCode::FAILURE
                 }

@@ -129,7 +129,10 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(),
                     }
                     Mark::Dashed => {
                         let s = colour.stroke_width(2);
-                        chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, s))?.label(&c.label).legend(legend(s));
+                        // The legend's sample dashed too (two dashes), so that it tells itself from a line.
+                        chart.draw_series(DashedLineSeries::new(pts.clone(), 6, 4, s))?.label(&c.label).legend(move |(x, y)| {
+                            EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (7, 0)], s) + PathElement::new(vec![(11, 0), (18, 0)], s)
+                        });
                     }
                     Mark::Points => {
                         let s = colour.filled();
