@@ -17,7 +17,7 @@ fn help_lists_the_options() {
     let out = cli().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for flag in ["--case", "--config", "--set", "--engine", "--out", "--end-time", "--steps", "--quiet", "bench"] {
+    for flag in ["--case", "--config", "--set", "--engine", "--out", "--end-time", "--steps", "--quiet", "bench", "compare"] {
         assert!(text.contains(flag), "--help lacks {flag}");
     }
 }

@@ -113,6 +113,9 @@ fn refuse(dir: &Path, why: impl std::fmt::Display) -> Error {
 impl RunData {
     /// Reads a finished run; refuses (naming the directory) anything else.
     pub fn read(dir: &Path, label: String) -> Result<RunData, Error> {
+        if !dir.exists() {
+            return Err(refuse(dir, "no such directory"));
+        }
         if !dir.is_dir() {
             return Err(refuse(dir, "not a directory"));
         }
