@@ -58,8 +58,8 @@ fn profile_panels(runs: &[RunData], pos_col: &str, x_label: &str, sx: f64) -> [P
 }
 
 fn bar_panels(runs: &[RunData], rep: &Report) -> Vec<Panel> {
-    let mut strain = Panel::new(&format!("plastic strain: neck (solid), outside (dashed); {}", fracture_title(rep)), "t [us]", "ep");
-    let mut force = Panel::new("force on the moving grip", "t [us]", "end force [N]");
+    let mut strain = Panel::new("plastic strain: neck (solid), outside (dashed)", "t [us]", "ep");
+    let mut force = Panel::new(&format!("grip force; {}", fracture_title(rep)), "t [us]", "end force [N]");
     for (k, r) in runs.iter().enumerate() {
         let t = r.column("t_s");
         strain = strain.curve(&format!("{} neck", r.label), xy(t, r.column("neck_ep"), 1e6, 1.0), Mark::Line, k);
@@ -77,9 +77,9 @@ fn bar_panels(runs: &[RunData], rep: &Report) -> Vec<Panel> {
 }
 
 fn ring_panels(runs: &[RunData], rep: &Report) -> Vec<Panel> {
-    let mut radius = Panel::new("mean radius", "t [us]", "radius [mm]");
+    let mut radius = Panel::new(&format!("mean radius; {}", fracture_title(rep)), "t [us]", "radius [mm]");
     let mut speed = Panel::new("mean radial velocity", "t [us]", "v_r [m/s]");
-    let mut probes = Panel::new(&format!("probe ep: neck (solid), near (dashed), opposite (points); {}", fracture_title(rep)), "t [us]", "ep");
+    let mut probes = Panel::new("probe ep: neck (solid), near (dashed), opposite (points)", "t [us]", "ep");
     for (k, r) in runs.iter().enumerate() {
         let t = r.column("t_s");
         radius = radius.curve(&r.label, xy(t, r.column("mean_radius_m"), 1e6, 1e3), Mark::Line, k);
