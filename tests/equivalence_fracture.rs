@@ -22,7 +22,9 @@ const TOL_KERNEL: f64 = 1e-5;
 /// Tolerance of the force pass that follows.
 const TOL: f64 = 1e-4;
 
-const MODES: [&str; 2] = ["kernel.mode=shepard", "kernel.mode=corrected"];
+/// The paper's numerics (shepard) and the shipped ones (corrected, hourglass control, F continuous across a
+/// renormalisation).
+const MODES: [&str; 2] = ["numerics.preset=paper", "numerics.preset=stabilised"];
 
 fn active_count(s: &State) -> usize {
     s.active.iter().map(|w| w.count_ones() as usize).sum()

@@ -1,6 +1,8 @@
 //! Numerical stability stress suite, cheap cases (issue 7, item 6): CFL sweep, particle disorder, end
 //! speeds, hourglass on/off, both kernel modes, on a coarse bar-5k (dx = 0.25 mm: 704 particles, model1
-//! unless stated, 40 us, cpu engine). Every case either completes with its energy residual below its stated
+//! unless stated, 40 us, cpu engine). Three numerics: `shepard` (the paper's: `numerics.preset = "paper"`),
+//! `corrected` (the paper's with the corrected kernel, no hourglass control) and `defaults` (the shipped
+//! `numerics.preset = "stabilised"`: corrected kernel, hourglass control, continuous F). Every case either completes with its energy residual below its stated
 //! limit, or ends `diverged` naming step, particle and quantity; each case asserts the outcome measured
 //! (figures in the comments: 2-core dev machine, cpu engine). The long cases are `cargo bench --bench stress`.
 
@@ -21,7 +23,7 @@ use Expect::*;
 
 /// Runs the coarse bar-5k with `sets` on the cpu engine.
 fn case(name: &str, sets: &[&str]) -> Summary {
-    let mut all = vec!["bar.dx=\"0.25 mm\"", "model=model1"];
+    let mut all = vec!["bar.dx=\"0.25 mm\"", "model=model1", "numerics.preset=paper"];
     all.extend_from_slice(sets);
     let all: Vec<String> = all.iter().map(|s| s.to_string()).collect();
     let cfg = Config::shipped("bar-5k", &all).unwrap();
@@ -62,10 +64,11 @@ fn check(name: &str, sets: &[&str], expect: Expect) -> Summary {
 
 /// Without stabilisation the energy residual of these runs is the integrator's own, below 1e-3 x CFL.
 const PLAIN: f64 = 5e-3;
-/// With hourglass control the ledger counts the penalty's work (SPEC §12), so the same limit holds: measured
-/// 8.9e-5 to 9.6e-4 with `numerics.hourglass = 1` over 40 us (before the penalty's work was counted:
-/// 1.7e-2 to 4.1e-2).
+/// With hourglass control the ledger counts the penalty's work (SPEC §12), so the same limit holds (before
+/// the penalty's work was counted: 1.7e-2 to 4.1e-2 with `numerics.hourglass = 1`).
 const HOURGLASS: f64 = PLAIN;
+/// The shipped numerics.
+const DEFAULTS: &str = "numerics.preset=stabilised";
 
 #[test]
 fn cfl_sweep_shepard_completes_to_1_5_and_diverges_at_2() {
@@ -99,10 +102,13 @@ fn cfl_sweep_corrected_completes_to_0_6_and_diverges_from_0_9() {
 
 #[test]
 fn hourglass_control_keeps_the_corrected_kernel_stable_to_cfl_1() {
-    // Hourglass on (corrected kernel, coefficient 1): 0.3, 0.6, 1.0 complete where the plain corrected
-    // kernel diverges from 0.9. Measured residuals 2.87e-4, 5.74e-4, 9.59e-4.
+    // The defaults (hourglass 0.3): 0.3, 0.6, 1.0 complete where the plain corrected kernel diverges from
+    // 0.9; 1.2, 1.5 and 2.0 diverge (measured: energy_residual at steps 600, 28, 3).
     for cfl in ["0.3", "0.6", "1.0"] {
-        check(&format!("hourglass-cfl{cfl}"), &["kernel.mode=corrected", "numerics.hourglass=1", &format!("time.cfl={cfl}")], Completes(HOURGLASS));
+        check(&format!("defaults-cfl{cfl}"), &[DEFAULTS, &format!("time.cfl={cfl}")], Completes(HOURGLASS));
+    }
+    for cfl in ["1.2", "1.5", "2.0"] {
+        check(&format!("defaults-cfl{cfl}"), &[DEFAULTS, &format!("time.cfl={cfl}")], Diverges);
     }
 }
 
@@ -112,7 +118,7 @@ fn disorder_up_to_20_percent_of_dx_completes() {
     for d in ["0.1", "0.2"] {
         let dis = format!("bar.disorder={d}");
         check(&format!("disorder{d}-shepard"), &[&dis], Completes(PLAIN));
-        check(&format!("disorder{d}-hourglass"), &[&dis, "kernel.mode=corrected", "numerics.hourglass=1"], Completes(HOURGLASS));
+        check(&format!("disorder{d}-defaults"), &[&dis, DEFAULTS], Completes(HOURGLASS));
     }
 }
 
@@ -124,12 +130,14 @@ fn end_speeds_up_to_1000_m_s_complete_in_both_kernel_modes() {
         let end = format!("bar.v_end={v}");
         check(&format!("v{v}-shepard"), &[&end], Completes(PLAIN));
         check(&format!("v{v}-corrected"), &[&end, "kernel.mode=corrected"], Completes(PLAIN));
-        check(&format!("v{v}-hourglass"), &[&end, "kernel.mode=corrected", "numerics.hourglass=1"], Completes(HOURGLASS));
+        check(&format!("v{v}-defaults"), &[&end, DEFAULTS], Completes(HOURGLASS));
     }
     // With the paper's final model (model6) the bar fractures (2 fragments, 651 failed particles, first
     // cut 8.5 us); the failed particles' released energy shows in the residual: measured 2.4e-2.
     let s = check("v1000-model6", &["bar.v_end=1000", "model=model6"], Completes(0.05));
     assert!(s.first_fracture_time_s.is_some() && s.fragments >= 2, "{s:?}");
+    // With the defaults the same bar has not broken by 40 us (no particle failed; measured residual 1.0e-4).
+    check("v1000-model6-defaults", &["bar.v_end=1000", "model=model6", DEFAULTS], Completes(PLAIN));
 }
 
 #[test]

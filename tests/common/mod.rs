@@ -17,9 +17,11 @@ pub fn config(text: &str, sets: &[&str]) -> Config {
 
 /// A bar of `length` mm at dx = 0.125 mm (4 x 8 particles per section), free of grips and defect unless
 /// the overrides say otherwise.
+/// A small bar for pass-level checks, from the paper's numerics (`numerics.preset = "paper"`: shepard, no
+/// stabilisation) so that `sets` choose the kernel mode and each stabilisation explicitly.
 pub fn small_bar(length_mm: f64, sets: &[&str]) -> Scene {
     let text = format!(
-        "scene = \"bar\"\nmodel = \"model1\"\n[bar]\nlength = \"{length_mm} mm\"\ngrip = 0.0\ndefect = false\nv_end = 0.0\n"
+        "scene = \"bar\"\nmodel = \"model1\"\n[numerics]\npreset = \"paper\"\n[bar]\nlength = \"{length_mm} mm\"\ngrip = 0.0\ndefect = false\nv_end = 0.0\n"
     );
     config(&text, sets).build_scene()
 }
