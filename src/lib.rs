@@ -1,6 +1,7 @@
 //! ringsph: Total Lagrangian SPH for necking and fragmentation of expanding metal rings.
 //!
 //! Data flows one way: `config` -> `scene` -> `engine` -> `State` -> `analysis` -> `output`.
+pub mod accuracy;
 pub mod analysis;
 pub mod bench;
 pub mod calibrate;

@@ -48,13 +48,33 @@ struct CaseArgs {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Throughput of an engine on a case: particle-steps/s, pair-interactions/s, time per pass, peak memory
+    /// Throughput of an engine on a case: particle-steps/s, pair-interactions/s, time per pass, peak memory;
+    /// or `bench accuracy`: run time against error (elastic pulse, breathing ring, bar; both kernel modes,
+    /// cpu f64 and gpu f32), written to DIR/accuracy.json, accuracy.md and accuracy.png
     Bench {
+        /// `accuracy`: the run time against error table instead of a throughput figure
+        #[arg(value_enum)]
+        mode: Option<BenchMode>,
         #[command(flatten)]
         case: CaseArgs,
         /// Timed steps
         #[arg(long, default_value_t = 50)]
         steps: u64,
+        /// accuracy: output directory [default: runs/accuracy-<UTC time>]
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// accuracy: the two coarsest resolutions of each case only (a smoke test)
+        #[arg(long)]
+        quick: bool,
+        /// accuracy: the cases (comma-separated): pulse, ring, bar
+        #[arg(long, value_delimiter = ',', default_value = "pulse,ring,bar")]
+        only: Vec<String>,
+        /// accuracy: the engines (comma-separated): cpu (f64), gpu (f32; skipped when no adapter)
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,gpu")]
+        engines: Vec<EngineArg>,
+        /// accuracy: simulated time of the bar runs
+        #[arg(long, default_value = "15 us", allow_hyphen_values = true)]
+        bar_end: String,
     },
     /// Fit the circuit to the published expansion speeds (80 m/s at 5 kV, 200 m/s at 8 kV, at 40 us) with
     /// the 1-D ring model, starting from a ring case's circuit; prints the fit and the 1-D predictions
@@ -78,6 +98,11 @@ enum Command {
         #[arg(long)]
         start_from_case: bool,
     },
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum BenchMode {
+    Accuracy,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -112,7 +137,10 @@ fn utc_stamp() -> String {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Some(Command::Bench { case, steps }) => {
+        Some(Command::Bench { mode: Some(BenchMode::Accuracy), out, quick, only, engines, bar_end, .. }) => {
+            accuracy(out, quick, &only, &engines, &bar_end)
+        }
+        Some(Command::Bench { mode: None, case, steps, .. }) => {
             let cfg = match load(&case, &[]) {
                 Ok(c) => c,
                 Err(e) => return config_error(e),
@@ -197,6 +225,33 @@ fn main() -> ExitCode {
                     ExitCode::FAILURE
                 }
             }
+        }
+    }
+}
+
+fn accuracy(out: Option<PathBuf>, quick: bool, only: &[String], engines: &[EngineArg], bar_end: &str) -> ExitCode {
+    use ringsph::accuracy::{bench, Case, Options};
+    let cases = match only.iter().map(|c| Case::parse(c)).collect::<Result<Vec<_>, _>>() {
+        Ok(c) => c,
+        Err(e) => return config_error(ConfigError(e)),
+    };
+    let bar_end = match ringsph::config::units::Dim::Time.parse(bar_end) {
+        Ok(t) if t > 0.0 => t,
+        Ok(_) => return config_error(ConfigError(format!("--bar-end {bar_end}: must be positive"))),
+        Err(e) => return config_error(ConfigError(format!("--bar-end: {e}"))),
+    };
+    let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("accuracy-{}", utc_stamp())));
+    let opts = Options { out: out.clone(), quick, cases, engines: engines.iter().map(|&e| e.into()).collect(), bar_end, command };
+    match bench(&opts) {
+        Ok((_, table)) => {
+            println!("{table}");
+            println!("outputs in {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
         }
     }
 }

@@ -6,7 +6,7 @@ mod common;
 use std::sync::Arc;
 
 use common::config;
-use ringsph::analysis::ring_means;
+use ringsph::analysis::{ring_means, waves};
 use ringsph::config::Config;
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::Engine;
@@ -156,24 +156,10 @@ fn joule_heating_under_a_constant_current_is_analytic() {
 fn breathing_period_error(dx: &str) -> f64 {
     let cfg = ring_at(dx, "currents = \"none\"\nradial_velocity = \"0.5 m/s\"", &[]);
     let scene = Arc::new(cfg.build_scene());
-    let mat = scene.materials[0];
-    let radius = scene.bodies[0].ring.r0;
-    let period = std::f64::consts::TAU * radius / (mat.youngs_modulus() / mat.density).sqrt();
+    let period = waves::thin_ring_period(&scene);
     let mut eng = CpuEngine::new(scene.clone());
-    let dt = dt_of(&scene, 0.5);
-    eng.set_dt(dt);
-    let (mut crossings, mut last) = (Vec::new(), (0.0f64, 0.5f64));
-    let mut t = 0.0;
-    while crossings.len() < 3 && t < 2.0 * period {
-        eng.advance(1).unwrap();
-        t += dt;
-        let v = ring_means(&scene, &eng.observe(), 0).radial_velocity;
-        if v.signum() != last.1.signum() {
-            crossings.push(last.0 + dt * last.1 / (last.1 - v));
-        }
-        last = (t, v);
-    }
-    let measured = crossings[2] - crossings[0];
+    eng.set_dt(dt_of(&scene, 0.5));
+    let measured = waves::breathing_period(&mut eng, &scene, 1, &mut |_| ()).unwrap();
     println!("dx {dx}: breathing period {:.4} us against 2 pi R / sqrt(E/rho) = {:.4} us ({:+.2}%)", measured * 1e6, period * 1e6, 100.0 * (measured / period - 1.0));
     measured / period - 1.0
 }

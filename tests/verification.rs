@@ -4,7 +4,7 @@ mod common;
 
 use common::{arc, interior, small_bar};
 use nalgebra::Matrix3;
-use ringsph::analysis::{series_row, EnergyLedger};
+use ringsph::analysis::{series_row, waves, EnergyLedger};
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, Pass, State};
 use ringsph::physics::damage::DamageParams;
@@ -151,55 +151,18 @@ fn free_end_of_a_bar_in_tension_accelerates_inward() {
     assert!(inner.abs() < 1e-3 * amax, "mid-length is in equilibrium");
 }
 
-/// Time at which the cross-section mean of `v_x` nearest `x` first exceeds `level` (linear interpolation).
-struct Crossing {
-    idx: Vec<usize>,
-    prev: (f64, f64),
-    at: Option<f64>,
-}
-
-impl Crossing {
-    fn new(scene: &Scene, x: f64) -> Self {
-        let idx = (0..scene.len()).filter(|&i| (scene.x0[i][0] - x).abs() <= 0.5001 * scene.numerics.dx).collect();
-        Crossing { idx, prev: (0.0, 0.0), at: None }
-    }
-    fn see(&mut self, st: &State, level: f64) {
-        let v = self.idx.iter().map(|&i| st.v[i][0]).sum::<f64>() / self.idx.len() as f64;
-        if self.at.is_none() && v >= level {
-            let (t0, v0) = self.prev;
-            self.at = Some(t0 + (level - v0) / (v - v0) * (st.time - t0));
-        }
-        self.prev = (st.time, v);
-    }
-}
-
 #[test]
 fn elastic_pulse_travels_at_the_bar_speed() {
     // al6061-o: nu = 0.34, so the bar speed sqrt(E/rho) = 5085 m/s is far from the dilatational 6348 m/s.
+    // The pulse (ringsph::analysis::waves, shared with `bench accuracy`): v = 1 m/s (14 MPa, elastic) over
+    // the first 1.5 mm with a 1 mm cosine ramp, measured between x = 8 and 18 mm.
     let mut scene = small_bar(24.0, &["material.preset=\"al6061-o\"", "numerics.xsph_eps=0.0"]);
-    let v0 = 1.0; // m/s: 14 MPa, elastic
-    let ramp = 1.0e-3;
-    // A velocity step entering from the left end: v = v0 over the first 1.5 mm with a cosine ramp.
-    for (i, x) in scene.x0.iter().enumerate() {
-        let s = ((x[0] - 1.5e-3) / ramp + 0.5).clamp(0.0, 1.0);
-        scene.v0[i] = [v0 * 0.5 * (1.0 + (std::f64::consts::PI * s).cos()), 0.0, 0.0];
-    }
+    waves::apply_pulse(&mut scene);
     let scene = arc(scene);
-    let mat = scene.materials[0];
-    let c_bar = (mat.youngs_modulus() / mat.density).sqrt();
+    let c_bar = waves::bar_speed(&scene);
     let mut eng = CpuEngine::new(scene.clone());
-    eng.set_dt(scene.stable_dt(v0, 1.0));
-    let (x1, x2) = (8.0e-3, 18.0e-3);
-    let (mut a, mut b) = (Crossing::new(&scene, x1), Crossing::new(&scene, x2));
-    // An initial velocity field at zero stress splits into two waves of half the amplitude each.
-    let level = 0.25 * v0;
-    while b.at.is_none() && eng.snapshot().time < 6e-6 {
-        eng.advance(4).unwrap();
-        let st = eng.snapshot();
-        a.see(&st, level);
-        b.see(&st, level);
-    }
-    let c = (x2 - x1) / (b.at.unwrap() - a.at.unwrap());
+    eng.set_dt(scene.stable_dt(waves::PULSE_V0, 1.0));
+    let c = waves::pulse_speed(&mut eng, &scene, 4, &mut |_| ()).unwrap();
     println!("pulse speed {c:.1} m/s; sqrt(E/rho) = {c_bar:.1} m/s; error {:.2}%", 100.0 * (c / c_bar - 1.0));
     assert!((c / c_bar - 1.0).abs() < 0.02);
 }

@@ -4,6 +4,7 @@ pub mod divergence;
 pub mod fracture;
 pub mod modes;
 pub mod necks;
+pub mod waves;
 
 use crate::engine::State;
 use crate::loading::{body_means, BodyMeans};
