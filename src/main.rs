@@ -72,8 +72,8 @@ enum Command {
         /// accuracy: the engines (comma-separated): cpu (f64), gpu (f32; skipped when no adapter)
         #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,gpu")]
         engines: Vec<EngineArg>,
-        /// accuracy: simulated time of the bar runs
-        #[arg(long, default_value = "15 us", allow_hyphen_values = true)]
+        /// accuracy: simulated time of the bar runs (the 0.0625 mm cpu reference costs ~45 s of 2 cores per us)
+        #[arg(long, default_value = "3 us", allow_hyphen_values = true)]
         bar_end: String,
     },
     /// Fit the circuit to the published expansion speeds (80 m/s at 5 kV, 200 m/s at 8 kV, at 40 us) with

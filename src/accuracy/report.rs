@@ -31,9 +31,15 @@ pub fn markdown(r: &Report) -> String {
     s
 }
 
-/// The engine + variant curves of one case: `(label, engine, variant index, points by wall time)`.
-fn curves(rows: &[&Row], error: impl Fn(&Row) -> Option<f64>) -> Vec<(String, String, usize, Vec<(f64, f64)>)> {
-    let mut out: Vec<(String, String, usize, Vec<(f64, f64)>)> = Vec::new();
+/// One engine + variant curve: `(label, engine, variant index, points by wall time)`.
+type Line = (String, String, usize, Vec<(f64, f64)>);
+
+/// Which error of a row a panel shows.
+type ErrorOf = fn(&Row) -> Option<f64>;
+
+/// The engine + variant curves of one case.
+fn curves(rows: &[&Row], error: ErrorOf) -> Vec<Line> {
+    let mut out: Vec<Line> = Vec::new();
     let mut variants: Vec<(String, f64)> = Vec::new();
     for row in rows {
         let Some(e) = error(row).filter(|e| e.is_finite() && *e > 0.0) else { continue };
@@ -60,7 +66,7 @@ fn curves(rows: &[&Row], error: impl Fn(&Row) -> Option<f64>) -> Vec<(String, St
 pub fn plot(r: &Report, dir: &Path) -> Result<(), String> {
     let mut panels = Vec::new();
     let of = |case: &str| r.rows.iter().filter(|row| row.case == case).collect::<Vec<_>>();
-    let specs: [(&str, &str, &str, fn(&Row) -> Option<f64>); 4] = [
+    let specs: [(&str, &str, &str, ErrorOf); 4] = [
         (cases::PULSE, "elastic pulse: speed", "|c / sqrt(E/rho) - 1|", |row| row.error),
         (cases::RING, "breathing ring: period", "|T / T_thin - 1|", |row| row.error),
         (cases::BAR, "bar: neck_ep vs finest f64", "rms / max (neck_ep)", |row| row.error),
