@@ -27,7 +27,7 @@ fn quick_pulse_bench_writes_the_table_and_the_plot() {
     let gpu = json["gpu_adapter"].is_string();
     assert!(gpu || json["gpu_skipped"].is_string(), "a missing gpu must be said: {json}");
     let rows = json["rows"].as_array().unwrap();
-    // 2 resolutions x (shepard, corrected hg 0, corrected hg 1) x engines.
+    // 2 resolutions x (shepard, corrected hg 0, corrected with the shipped hourglass) x engines.
     assert_eq!(rows.len(), if gpu { 12 } else { 6 });
     let fields = [
         "case", "dx_mm", "particles", "engine", "adapter", "precision", "kernel_mode", "hourglass", "wall_s", "steps", "error",
@@ -51,7 +51,9 @@ fn quick_pulse_bench_writes_the_table_and_the_plot() {
         let (mode, hg) = (r["kernel_mode"].as_str().unwrap(), r["hourglass"].as_f64().unwrap());
         assert!(mode == "corrected" || hg == 0.0, "shepard runs without hourglass: {r}");
     }
-    for (mode, hg) in [("shepard", 0.0), ("corrected", 0.0), ("corrected", 1.0)] {
+    let shipped = ringsph::config::Config::shipped("bar-5k", &[]).unwrap().hourglass;
+    assert!(shipped > 0.0, "the shipped numerics have hourglass control");
+    for (mode, hg) in [("shepard", 0.0), ("corrected", 0.0), ("corrected", shipped)] {
         assert!(rows.iter().any(|r| r["kernel_mode"] == mode && r["hourglass"].as_f64() == Some(hg)), "no {mode} hg {hg} row");
     }
     let png = std::fs::read(dir.join("accuracy.png")).unwrap();

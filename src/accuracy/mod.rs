@@ -30,14 +30,15 @@ impl Variant {
     }
 }
 
-/// `shepard` (the paper's numerics), `corrected` with the shipped hourglass, and `corrected` with
-/// hourglass 1 too when the shipped value is 0.
+/// `shepard` (the paper's numerics), `corrected` without stabilisation, and `corrected` with the shipped
+/// hourglass coefficient (1 if the shipped cases had none).
 pub fn variants(shipped_hourglass: f64) -> Vec<Variant> {
-    let mut v = vec![Variant { mode: "shepard", hourglass: 0.0 }, Variant { mode: "corrected", hourglass: shipped_hourglass }];
-    if shipped_hourglass == 0.0 {
-        v.push(Variant { mode: "corrected", hourglass: 1.0 });
-    }
-    v
+    let stabilised = if shipped_hourglass > 0.0 { shipped_hourglass } else { 1.0 };
+    vec![
+        Variant { mode: "shepard", hourglass: 0.0 },
+        Variant { mode: "corrected", hourglass: 0.0 },
+        Variant { mode: "corrected", hourglass: stabilised },
+    ]
 }
 
 /// The cases of the bench.
