@@ -1,14 +1,25 @@
 //! The notched bar breaking (SPEC §9, §11) on the reference engine: where and when it breaks, what the
 //! release wave does, and that a run is reproducible from its seed. Each test is one or two bar-5k runs
 //! (~1-2 min each on 2 cores).
+//!
+//! With the shipped numerics (`numerics.preset = "stabilised"`) the bar with the specified damage law does
+//! not break within 100 us (README "Numerics: the defaults and why"), so the fracture machinery is checked
+//! here on the paper's numerics (`PAPER`), where the localisation breaks it by 11 us, and on the shipped
+//! numerics with a twenty times faster damage law (`damage.S` / 20: a test setting, not a calibration).
 
 mod common;
 
 use common::{run_case, RunOutput};
 use ringsph::engine::EngineKind;
 
+/// The paper's numerics (shepard, no stabilisation, F recomputed after a renormalisation).
+const PAPER: &str = "numerics.preset=paper";
+
+/// A bar-5k run with the paper's numerics and `sets`.
 fn run_bar(name: &str, sets: &[&str]) -> RunOutput {
-    run_case("bar-5k", sets, EngineKind::Cpu, None, name)
+    let mut all = vec![PAPER];
+    all.extend_from_slice(sets);
+    run_case("bar-5k", &all, EngineKind::Cpu, None, name)
 }
 
 /// A column's value at the first row at or after `t`.
@@ -79,4 +90,29 @@ fn same_seed_same_fracture() {
     assert!((t - ts).abs() <= 1e-12 * t, "{t} vs {ts}");
     assert!(a.first_fracture_resolution_s <= a.dt_s * 1.000001);
     assert_eq!(a.first_fracture_at, sparse.summary.first_fracture_at);
+}
+
+/// The shipped numerics with a faster damage law (`damage.S` = 0.03125 MPa, 1/20 of SPEC §6's): the bar
+/// breaks at the defect, into two pieces, with the energy ledger still closing (F continuous across the
+/// renormalisations: no pressure jumps feed a cascade), and the release wave stops the strain outside.
+#[test]
+fn with_the_shipped_numerics_and_a_fast_damage_law_the_bar_breaks_cleanly_at_the_defect() {
+    let run = run_case("bar-5k", &["model=\"model6\"", "damage.S=\"0.03125 MPa\"", "time.end=\"36 us\""], EngineKind::Cpu, None, "shipped-fast");
+    let s = &run.summary;
+    println!(
+        "bar-5k model6, S/20, shipped numerics: first fracture at {:?} s, at x = {:?} m; {} fragments, {} failed particles, energy residual {:.2e}",
+        s.first_fracture_time_s, s.first_fracture_at, s.fragments, s.failed_particles, s.energy_residual
+    );
+    // Measured: 26.27 us at x = 10.875 mm, 2 fragments, 83 failed, residual 1.7e-4 (with F recomputed after
+    // each renormalisation, S/10: 18.4 us and 146 failed against 28.4 us and 99 failed).
+    let t_f = s.first_fracture_time_s.expect("the bar breaks");
+    assert!(!s.first_fracture_at.is_empty() && s.first_fracture_at.iter().all(|x| (x - 11e-3).abs() < 1e-3), "first cut within 1 mm of mid-length");
+    assert_eq!(s.fragments, 2);
+    assert!(s.failed_particles < 200, "no cascade: {} failed", s.failed_particles);
+    assert!(s.energy_residual < 1e-3, "{:.2e}", s.energy_residual);
+    // The strain outside the neck stops after fracture (measured 0.1640 from 20 us to the end).
+    let a = at_time(&run, "outside_ep", t_f);
+    let b = *run.column("outside_ep").last().unwrap();
+    println!("outside_ep from first fracture to the end: {a:.5} -> {b:.5}");
+    assert!(t_f < 30e-6 && (b / a - 1.0).abs() < 0.01);
 }

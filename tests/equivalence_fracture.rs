@@ -307,7 +307,10 @@ fn bar_5k_breaks_alike_on_both_engines() {
     if gpu_engine(&Arc::new(cfg.build_scene())).is_none() {
         return;
     }
-    let sets = ["time.end=\"12 us\""];
+    // The shipped numerics (corrected, hourglass control, F continuous across renormalisation) with a twenty
+    // times faster damage law and 500 m/s, so that the bar breaks within a short run (measured on cpu: first
+    // fracture 14.0 us, 3 fragments, 287 failed); with the specified damage law it does not break in 100 us.
+    let sets = ["damage.S=\"0.03125 MPa\"", "bar.v_end=\"500 m/s\"", "time.end=\"15 us\""];
     let cpu = common::run_case("bar-5k", &sets, EngineKind::Cpu, None, "break-cpu");
     let gpu = common::run_case("bar-5k", &sets, EngineKind::Gpu, None, "break-gpu");
     let (c, g) = (&cpu.summary, &gpu.summary);
