@@ -1,15 +1,19 @@
 //! Cases: TOML schema, unit parsing, `--set` overrides and validation that names the bad field.
 //! SI values come out; a resolved, SI copy goes back into every run directory.
 
+mod geometry;
 pub mod loading;
-pub mod reader;
+mod numerics;
+mod reader;
 pub mod units;
 
 pub use loading::{CoilSpec, LoadingConfig};
+pub use numerics::NumericsPreset;
 
 use std::path::Path;
 
 pub use reader::ConfigError;
+use geometry::{read_bar, read_ring};
 use reader::{Result, Section};
 use units::Dim;
 
@@ -82,29 +86,6 @@ pub struct Config {
 /// stability"), so that a CFL sweep can reach the steps at which a run diverges, and have it reported.
 pub const CFL_MAX: f64 = 2.0;
 const CFL_RULE: &str = "must be in (0, 2]";
-
-/// The defaults of the kernel mode and the stabilisation (`numerics.preset`, SPEC §12): explicit keys
-/// override them. `stabilised` (the default of every case) is what passes the verification and converges
-/// under refinement (README "Numerics: the defaults and why"); `paper` is the paper's own numerics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NumericsPreset {
-    pub name: &'static str,
-    pub kernel_mode: KernelMode,
-    pub hourglass: f64,
-    pub renormalisation: Renormalisation,
-}
-
-impl NumericsPreset {
-    pub const STABILISED: NumericsPreset =
-        NumericsPreset { name: "stabilised", kernel_mode: KernelMode::Corrected, hourglass: 0.3, renormalisation: Renormalisation::Continuous };
-    pub const PAPER: NumericsPreset =
-        NumericsPreset { name: "paper", kernel_mode: KernelMode::Shepard, hourglass: 0.0, renormalisation: Renormalisation::Recompute };
-    pub const CHOICES: [&'static str; 2] = ["stabilised", "paper"];
-
-    pub fn named(name: &str) -> NumericsPreset {
-        if name == "paper" { Self::PAPER } else { Self::STABILISED }
-    }
-}
 
 /// The shipped cases (`configs/*.toml`), embedded in the binary so that `--case NAME` works from any
 /// directory and from an installed binary.
@@ -487,50 +468,4 @@ fn read_damage(sec: &Section) -> Result<DamageParams> {
     };
     sec.finish()?;
     Ok(p)
-}
-
-fn read_bar(sec: &Section) -> Result<BarSpec> {
-    let d = BarSpec::default();
-    let b = BarSpec {
-        length: sec.positive("length", Dim::Length, d.length)?,
-        thickness: sec.positive("thickness", Dim::Length, d.thickness)?,
-        height: sec.positive("height", Dim::Length, d.height)?,
-        dx: sec.positive("dx", Dim::Length, d.dx)?,
-        v_end: sec.quantity("v_end", Dim::Velocity, d.v_end)?,
-        grip: sec.non_negative("grip", Dim::Length, d.grip)?,
-        defect: sec.boolean("defect", d.defect)?,
-        defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
-        defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
-        disorder: sec.checked("disorder", Dim::Dimensionless, d.disorder, |x| (0.0..0.5).contains(&x), "must be in [0, 0.5)")?,
-    };
-    let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));
-    if b.dx > b.thickness.min(b.height) {
-        return bad("dx", b.dx, "must not exceed the bar's thickness and height");
-    }
-    if 2.0 * b.grip + 4.0 * b.dx > b.length {
-        return bad("grip", b.grip, "the two grips leave less than 4 particles of free length");
-    }
-    if b.defect_depth >= b.thickness {
-        return bad("defect_depth", b.defect_depth, "must be less than the thickness");
-    }
-    sec.finish()?;
-    Ok(b)
-}
-
-fn read_ring(sec: &Section) -> Result<RingSpec> {
-    let d = RingSpec::default();
-    let r = RingSpec {
-        radius: sec.positive("radius", Dim::Length, d.radius)?,
-        thickness: sec.positive("thickness", Dim::Length, d.thickness)?,
-        height: sec.positive("height", Dim::Length, d.height)?,
-        dx: sec.positive("dx", Dim::Length, d.dx)?,
-    };
-    if r.dx > r.thickness.min(r.height) {
-        return Err(sec.error_at("dx", r.dx, "must not exceed the ring's thickness and height"));
-    }
-    if r.thickness >= 2.0 * r.radius {
-        return Err(sec.error_at("thickness", r.thickness, "must be less than the diameter"));
-    }
-    sec.finish()?;
-    Ok(r)
 }

@@ -1,0 +1,66 @@
+//! The stabilisation pair forces of the force pass (SPEC §12): hourglass penalty and artificial viscosity,
+//! with their per-material constants.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::pairs::Topology;
+use crate::physics::stabilisation::{hourglass_pair, viscosity_pair};
+use crate::scene::Scene;
+
+/// The stabilisation pair forces of a scene (SPEC §12) with their per-material constants.
+pub(super) struct Stabilisation<'a> {
+    pub(super) on: bool,
+    hourglass: f64,
+    viscosity: [f64; 2],
+    youngs: &'a [f64],
+    /// Longitudinal wave speed per material at its reference density.
+    wave_speed: Vec<f64>,
+}
+
+impl<'a> Stabilisation<'a> {
+    pub(super) fn of(sc: &Scene, youngs: &'a [f64]) -> Self {
+        let (hourglass, viscosity) = (sc.numerics.hourglass, sc.numerics.viscosity);
+        Stabilisation {
+            on: hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0),
+            hourglass,
+            viscosity,
+            youngs,
+            wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
+        }
+    }
+
+    /// The hourglass and viscosity force on `i` from the pair `(i, j)` before the `V_i` factor. Failed
+    /// particles have no pairs, so none of them enters.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn pair(
+        &self,
+        sc: &Scene,
+        topo: &Topology,
+        u: &[Vector3<f64>],
+        v: &[Vector3<f64>],
+        f: &[Matrix3<f64>],
+        i: usize,
+        j: usize,
+        w: f64,
+        gw: Vector3<f64>,
+    ) -> Vector3<f64> {
+        let (mi, mj) = (sc.material[i] as usize, sc.material[j] as usize);
+        let xij0 = topo.x(j) - topo.x(i);
+        let du = u[j] - u[i];
+        let mut out = Vector3::zeros();
+        if self.hourglass > 0.0 {
+            let hsum = f[i] + f[j] - Matrix3::identity() * 2.0;
+            let e = 0.5 * (self.youngs[mi] + self.youngs[mj]);
+            out += hourglass_pair(xij0, du, &hsum, sc.volume[j], w, e, self.hourglass);
+        }
+        let [a, b] = self.viscosity;
+        if a > 0.0 || b > 0.0 {
+            let rho0 = 0.5 * (sc.materials[mi].density + sc.materials[mj].density);
+            let c = 0.5 * (self.wave_speed[mi] + self.wave_speed[mj]);
+            // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
+            out += viscosity_pair(-(xij0 + du), v[i] - v[j], -gw.norm(), sc.volume[j], rho0, c, sc.numerics.h, a, b);
+        }
+        out
+    }
+}
