@@ -171,3 +171,33 @@ fn disorder_moves_particles_within_its_bound_deterministically_keeping_masses_an
     let d0 = build(&["model=model6"]);
     assert_eq!(d.d0, d0.d0);
 }
+
+/// Monaghan viscosity on top of the defaults: the run completes, and its dissipated work is in the ledger
+/// (the residual without the `stabilisation_work_J` column would be far larger). Measured: residual 8.8e-5,
+/// stabilisation work -0.278 J, residual without it 5.1e-2.
+#[test]
+fn viscosity_work_is_counted_by_the_ledger() {
+    let sets: Vec<String> = ["bar.dx=\"0.25 mm\"", "model=model1", "bar.v_end=1000", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let cfg = Config::shipped("bar-5k", &sets).unwrap();
+    let out = std::env::temp_dir().join(format!("ringsph-stress-{}-viscosity", std::process::id()));
+    let s = run(&cfg, &RunOptions { engine: EngineKind::Cpu, out: out.clone(), steps: None, quiet: true }).unwrap();
+    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    let (k, u, w, ws) = (col("kinetic_J"), col("internal_J"), col("external_work_J"), col("stabilisation_work_J"));
+    let last = rows.last().unwrap();
+    let e0 = rows[0][k] + rows[0][u];
+    let scale = last[k].max(last[u]).max(last[w].abs());
+    let uncounted = (last[k] + last[u] - e0 - last[w]).abs() / scale;
+    println!("viscosity: residual {:.2e}; stabilisation work {:.3e} J; residual without it {uncounted:.2e}", s.energy_residual, last[ws]);
+    assert_eq!(s.status, "completed");
+    assert!(last[ws] < 0.0, "viscosity and hourglass forces dissipate: {}", last[ws]);
+    assert!(s.energy_residual < PLAIN, "{:.2e}", s.energy_residual);
+    assert!(uncounted > 10.0 * s.energy_residual, "the stabilisation work matters to the balance: {uncounted:.2e}");
+}
