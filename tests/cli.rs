@@ -93,11 +93,12 @@ fn a_short_run_writes_its_outputs() {
 
 #[test]
 fn a_diverging_run_stops_and_says_where() {
-    // Corrected kernel on the smallest support at CFL 1: unstable within ~600 steps.
+    // Corrected kernel without stabilisation (the paper's numerics otherwise) on the smallest support at
+    // CFL 1: unstable within ~600 steps.
     let out_dir = scratch("diverge");
     let out = cli()
         .args(["--case", "bar-5k", "--engine", "cpu", "--steps", "1500", "--quiet"])
-        .args(["--set", "model=model1", "--set", "time.cfl=1.0", "--set", "kernel.h_over_dx=1.0", "--set", "kernel.mode=corrected", "--set", "numerics.xsph_eps=0"])
+        .args(["--set", "numerics.preset=paper", "--set", "model=model1", "--set", "time.cfl=1.0", "--set", "kernel.h_over_dx=1.0", "--set", "kernel.mode=corrected", "--set", "numerics.xsph_eps=0"])
         .arg("--out")
         .arg(&out_dir)
         .output()
