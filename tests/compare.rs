@@ -18,11 +18,12 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// A bar-5k variant at `dx` pulled at 1000 m/s for 12 us (breaks at ~6-9 us; ~1-3 s on 2 cores).
+/// A bar-5k variant at `dx` pulled at 1000 m/s for 12 us with the paper's numerics (breaks at ~6-9 us;
+/// ~1-3 s on 2 cores).
 fn bar_run(name: &str, dx: &str) -> PathBuf {
     let out = scratch(name);
     let o = cli()
-        .args(["--case", "bar-5k", "--engine", "cpu", "--quiet", "--end-time", "12us"])
+        .args(["--case", "bar-5k", "--engine", "cpu", "--quiet", "--end-time", "12us", "--set", "numerics.preset=paper"])
         .args(["--set", &format!("bar.dx={dx}"), "--set", "bar.v_end=1000", "--set", "numerics.max_energy_residual=1"])
         .arg("--out")
         .arg(&out)

@@ -157,7 +157,10 @@ fn renormalisation_key_is_validated_written_back_and_carried_into_the_scene() {
     let base = "scene = \"bar\"\n[bar]\nlength = \"2 mm\"\n";
     let mut t: toml::Table = toml::from_str(base).unwrap();
     let c = Config::from_table(&t, "x").unwrap();
-    assert_eq!(c.renormalisation, Renormalisation::Recompute, "the default");
+    assert_eq!(c.renormalisation, Renormalisation::Continuous, "the default (numerics.preset = stabilised)");
+    let mut paper = t.clone();
+    apply_override(&mut paper, "numerics.preset=paper").unwrap();
+    assert_eq!(Config::from_table(&paper, "x").unwrap().renormalisation, Renormalisation::Recompute, "the paper's");
     apply_override(&mut t, "numerics.renormalisation=sideways").unwrap();
     let e = Config::from_table(&t, "x").unwrap_err().to_string();
     assert!(e.contains("numerics.renormalisation") && e.contains("sideways") && e.contains("continuous"), "{e}");
