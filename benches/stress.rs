@@ -1,6 +1,6 @@
 //! `cargo bench --bench stress`: the long cases of the numerical stability stress suite (issue 7) on
 //! bar-5k (dx = 0.125 mm, model1 unless stated, cpu engine): 10x duration, CFL sweep, disorder 0.2,
-//! v_end 1000 m/s, hourglass on/off, both kernel modes. Prints a markdown table (figures, never asserted;
+//! v_end 1000 m/s; the paper's numerics (shepard), the same with the corrected kernel, the shipped ones. Prints a markdown table (figures, never asserted;
 //! the cheap cases are asserted in tests/stress.rs).
 //! Environment: `RINGSPH_STRESS_CASES` = comma-separated case names to run (default: all; `list` lists
 //! them), `RINGSPH_STRESS_ENGINE` = `cpu` (default) or `gpu`.
@@ -9,8 +9,12 @@ use ringsph::config::Config;
 use ringsph::engine::EngineKind;
 use ringsph::run::{run, RunOptions};
 
-const CORRECTED: &[&str] = &["kernel.mode=corrected"];
-const HOURGLASS: &[&str] = &["kernel.mode=corrected", "numerics.hourglass=1"];
+/// The paper's numerics (shepard, no stabilisation).
+const SHEPARD: &[&str] = &["numerics.preset=paper"];
+/// The paper's numerics with the corrected kernel.
+const CORRECTED: &[&str] = &["numerics.preset=paper", "kernel.mode=corrected"];
+/// The shipped numerics (corrected, hourglass control, F continuous).
+const DEFAULTS: &[&str] = &["numerics.preset=stabilised"];
 
 /// `(name, overrides)`; every case adds `model=model1` first (its own `model=` wins).
 fn cases() -> Vec<(String, Vec<String>)> {
@@ -18,23 +22,24 @@ fn cases() -> Vec<(String, Vec<String>)> {
     let long: &[&str] = &["time.end=\"400 us\""];
     let mut c = vec![
         ("base".to_string(), v(&[])),
-        ("long-shepard".into(), v(&[long])),
+        ("long-shepard".into(), v(&[SHEPARD, long])),
         ("long-corrected".into(), v(&[CORRECTED, long])),
-        ("long-hourglass".into(), v(&[HOURGLASS, long])),
+        ("long-defaults".into(), v(&[DEFAULTS, long])),
     ];
     for cfl in ["0.9", "1.5", "1.8", "2.0"] {
-        c.push((format!("cfl{cfl}-shepard"), v(&[&[&format!("time.cfl={cfl}")]])));
+        c.push((format!("cfl{cfl}-shepard"), v(&[SHEPARD, &[&format!("time.cfl={cfl}")]])));
     }
     for cfl in ["0.6", "0.9", "1.2"] {
         let set = format!("time.cfl={cfl}");
         c.push((format!("cfl{cfl}-corrected"), v(&[CORRECTED, &[&set]])));
-        c.push((format!("cfl{cfl}-hourglass"), v(&[HOURGLASS, &[&set]])));
+        c.push((format!("cfl{cfl}-defaults"), v(&[DEFAULTS, &[&set]])));
     }
-    for (mode, sets) in [("shepard", &[][..]), ("corrected", CORRECTED), ("hourglass", HOURGLASS)] {
+    for (mode, sets) in [("shepard", SHEPARD), ("corrected", CORRECTED), ("defaults", DEFAULTS)] {
         c.push((format!("disorder0.2-{mode}"), v(&[sets, &["bar.disorder=0.2"]])));
         c.push((format!("v1000-{mode}"), v(&[sets, &["bar.v_end=1000"]])));
     }
-    c.push(("v1000-model6".into(), v(&[&["bar.v_end=1000", "model=model6"]])));
+    c.push(("v1000-model6-shepard".into(), v(&[SHEPARD, &["bar.v_end=1000", "model=model6"]])));
+    c.push(("v1000-model6-defaults".into(), v(&[DEFAULTS, &["bar.v_end=1000", "model=model6"]])));
     c
 }
 
