@@ -108,6 +108,19 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
+/// An axis label: short, in scientific notation outside [1e-2, 1e4).
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-2..1e4).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
 fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(), Box<dyn std::error::Error>> {
     let xs = range(p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0)), p.log_x);
     let ys = range(p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.1)), p.log_y);
@@ -117,7 +130,16 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(),
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart.configure_mesh().x_desc(&p.x_label).y_desc(&p.y_label).label_style(("sans-serif", 13)).draw()?;
+            chart
+                .configure_mesh()
+                .x_desc(&p.x_label)
+                .y_desc(&p.y_label)
+                .x_labels(8)
+                .y_labels(8)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
+                .label_style(("sans-serif", 13))
+                .draw()?;
             for c in &p.curves {
                 let colour = PALETTE[c.colour % PALETTE.len()];
                 let pts: Vec<(f64, f64)> = c.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite()).collect();
@@ -169,6 +191,15 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(),
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ticks_are_short() {
+        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(2.0), "2");
+        assert_eq!(tick(0.0032), "3.2e-3");
+        assert_eq!(tick(60.5), "60.5");
+    }
 
     #[test]
     fn writes_a_png_with_text() {
