@@ -1,17 +1,10 @@
 //! `ringsph-gpu bench accuracy`: a tiny run (the elastic pulse at the two coarsest resolutions) writes the
 //! table with every field, finite positive errors, and the Pareto plot; `bench --case` still benchmarks.
 
-use std::process::Command;
+mod common;
 
-fn cli() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
-}
+use common::{cli, scratch};
 
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ringsph-accuracy-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 #[test]
 fn quick_pulse_bench_writes_the_table_and_the_plot() {

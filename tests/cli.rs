@@ -1,16 +1,10 @@
 //! The command line as users meet it: help, named errors with exit code 2, nothing written on error.
 
+mod common;
+
+use common::{cli, scratch};
 use std::process::Command;
 
-fn cli() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
-}
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ringsph-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 #[test]
 fn help_lists_the_options() {

@@ -2,21 +2,15 @@
 //! figure they give, the verdicts against the last run, and the refusals (exit 2 naming the directory).
 //! The plateau and verdict functions themselves are unit-tested on synthetic data in src/compare/metrics.rs.
 
+mod common;
+
+use common::{cli, scratch};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 use serde_json::Value;
 
-fn cli() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ringsph-compare-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 /// A bar-5k variant at `dx` pulled at 1000 m/s for 12 us with the paper's numerics (breaks at ~6-9 us;
 /// ~1-3 s on 2 cores).

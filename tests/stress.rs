@@ -6,6 +6,8 @@
 //! limit, or ends `diverged` naming step, particle and quantity; each case asserts the outcome measured
 //! (figures in the comments: 2-core dev machine, cpu engine). The long cases are `cargo bench --bench stress`.
 
+mod common;
+
 use ringsph::config::Config;
 use ringsph::engine::EngineKind;
 use ringsph::output::Summary;
@@ -177,27 +179,16 @@ fn disorder_moves_particles_within_its_bound_deterministically_keeping_masses_an
 /// stabilisation work -0.278 J, residual without it 5.1e-2.
 #[test]
 fn viscosity_work_is_counted_by_the_ledger() {
-    let sets: Vec<String> = ["bar.dx=\"0.25 mm\"", "model=model1", "bar.v_end=1000", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let cfg = Config::shipped("bar-5k", &sets).unwrap();
-    let out = std::env::temp_dir().join(format!("ringsph-stress-{}-viscosity", std::process::id()));
-    let s = run(&cfg, &RunOptions { engine: EngineKind::Cpu, out: out.clone(), steps: None, quiet: true }).unwrap();
-    let text = std::fs::read_to_string(out.join("series.csv")).unwrap();
-    let _ = std::fs::remove_dir_all(&out);
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
-    let (k, u, w, ws) = (col("kinetic_J"), col("internal_J"), col("external_work_J"), col("stabilisation_work_J"));
-    let last = rows.last().unwrap();
-    let e0 = rows[0][k] + rows[0][u];
-    let scale = last[k].max(last[u]).max(last[w].abs());
-    let uncounted = (last[k] + last[u] - e0 - last[w]).abs() / scale;
-    println!("viscosity: residual {:.2e}; stabilisation work {:.3e} J; residual without it {uncounted:.2e}", s.energy_residual, last[ws]);
+    let sets = ["bar.dx=\"0.25 mm\"", "model=model1", "bar.v_end=1000", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2"];
+    let run = common::run_case("bar-5k", &sets, EngineKind::Cpu, None, "stress-viscosity");
+    let s = &run.summary;
+    let (k, u, w, ws) = (run.column("kinetic_J"), run.column("internal_J"), run.column("external_work_J"), run.column("stabilisation_work_J"));
+    let n = k.len() - 1;
+    let scale = k[n].max(u[n]).max(w[n].abs());
+    let uncounted = (k[n] + u[n] - k[0] - u[0] - w[n]).abs() / scale;
+    println!("viscosity: residual {:.2e}; stabilisation work {:.3e} J; residual without it {uncounted:.2e}", s.energy_residual, ws[n]);
     assert_eq!(s.status, "completed");
-    assert!(last[ws] < 0.0, "viscosity and hourglass forces dissipate: {}", last[ws]);
+    assert!(ws[n] < 0.0, "viscosity and hourglass forces dissipate: {}", ws[n]);
     assert!(s.energy_residual < PLAIN, "{:.2e}", s.energy_residual);
     assert!(uncounted > 10.0 * s.energy_residual, "the stabilisation work matters to the balance: {uncounted:.2e}");
 }

@@ -116,6 +116,18 @@ impl<'a> Ledger<'a> {
     }
 }
 
+/// Fills a row's measured value and its relative error against `analytic` (or the failure).
+fn against_analytic(r: &mut Row, measured: Result<f64, String>, analytic: f64) {
+    r.analytic = Some(analytic);
+    match measured {
+        Ok(x) => {
+            r.measured = Some(x);
+            r.error = Some((x / analytic - 1.0).abs());
+        }
+        Err(e) => r.status = format!("failed: {e}"),
+    }
+}
+
 /// The elastic pulse at `dx_mm`: error = relative error of its speed against `sqrt(E/rho)`.
 pub fn pulse(dx_mm: f64, v: Variant, kind: EngineKind) -> Result<Row, String> {
     let cfg = pulse_config(dx_mm, v)?;
@@ -132,14 +144,7 @@ pub fn pulse(dx_mm: f64, v: Variant, kind: EngineKind) -> Result<Row, String> {
     eng.finish();
     r.wall_s = t0.elapsed().as_secs_f64();
     (r.energy_residual, r.steps, r.simulated_s) = ledger.finish();
-    r.analytic = Some(c_bar);
-    match c {
-        Ok(c) => {
-            r.measured = Some(c);
-            r.error = Some((c / c_bar - 1.0).abs());
-        }
-        Err(e) => r.status = format!("failed: {e}"),
-    }
+    against_analytic(&mut r, c, c_bar);
     Ok(r)
 }
 
@@ -164,14 +169,7 @@ pub fn ring(dx_mm: f64, v: Variant, kind: EngineKind) -> Result<Row, String> {
     eng.finish();
     r.wall_s = t0.elapsed().as_secs_f64();
     (r.energy_residual, r.steps, r.simulated_s) = ledger.finish();
-    r.analytic = Some(period);
-    match measured {
-        Ok(t) => {
-            r.measured = Some(t);
-            r.error = Some((t / period - 1.0).abs());
-        }
-        Err(e) => r.status = format!("failed: {e}"),
-    }
+    against_analytic(&mut r, measured, period);
     Ok(r)
 }
 

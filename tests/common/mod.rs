@@ -6,6 +6,18 @@ use std::sync::Arc;
 use ringsph::config::{apply_override, Config};
 use ringsph::scene::Scene;
 
+/// The `ringsph-gpu` binary of this build, as users run it.
+pub fn cli() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
+}
+
+/// An empty scratch directory name for `name`, unique to this test process.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ringsph-scratch-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
 /// A config from TOML text plus `--set` style overrides.
 pub fn config(text: &str, sets: &[&str]) -> Config {
     let mut t: toml::Table = toml::from_str(text).expect("test TOML");
