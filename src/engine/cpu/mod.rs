@@ -52,6 +52,8 @@ pub struct CpuEngine {
     /// Per body: the loading state, and what the loading pass of this step gave the force pass.
     loading: Vec<BodyLoading>,
     body_load: Vec<BodyLoad>,
+    /// Scratch of the force pass: per particle `[a, f_stab, b]`.
+    forces: Vec<[Vector3<f64>; 3]>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -114,6 +116,7 @@ impl CpuEngine {
             failures: 0,
             loading: vec![],
             body_load: vec![BodyLoad::default(); scene.bodies.len()],
+            forces: Vec::new(),
             scene: scene.clone(),
         };
         e.load(&State::initial(&scene));
@@ -267,11 +270,15 @@ impl CpuEngine {
         let stab = Stabilisation::of(sc, &self.youngs);
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
-        // Per particle: a^n, the stabilisation force (for its work) and the body force per unit mass.
-        let forces: Vec<[Vector3<f64>; 3]> = (0..sc.len())
-            .into_par_iter()
+        // Per particle: a^n, the stabilisation force (for its work) and the body force per unit mass, into a
+        // buffer kept across steps.
+        let mut forces = std::mem::take(&mut self.forces);
+        forces.resize(sc.len(), [Vector3::zeros(); 3]);
+        forces
+            .par_iter_mut()
+            .enumerate()
             .with_min_len(CHUNK)
-            .map_init(Rows::default, |rows, i| {
+            .for_each_init(Rows::default, |rows, (i, out)| {
                 let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
                 let (qmi, qvi) = (q_mat[i], q_vec[i]);
                 for (j, w, gw) in topo.pairs(i, rows) {
@@ -281,9 +288,8 @@ impl CpuEngine {
                     }
                 }
                 let body = if loaded { body_force(sc, body_load, i, &u[i]) } else { Vector3::zeros() };
-                [(force + fstab) * (sc.volume[i] / sc.mass[i]) + body, fstab * sc.volume[i], body]
-            })
-            .collect();
+                *out = [(force + fstab) * (sc.volume[i] / sc.mass[i]) + body, fstab * sc.volume[i], body];
+            });
         self.acc
             .par_iter_mut()
             .zip(self.v.par_iter_mut())
@@ -312,6 +318,7 @@ impl CpuEngine {
                 }
                 *v = v_new;
             });
+        self.forces = forces;
     }
 
     /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
