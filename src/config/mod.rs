@@ -77,6 +77,8 @@ pub struct Config {
     pub damage: DamageParams,
     /// Simulated time between rows of series.csv.
     pub output_interval: f64,
+    /// Simulated time between the frames of run.mcap and frames/ (`output.frame_every`).
+    pub frame_every: f64,
     /// Ring cases: the loading (default: none).
     pub loading: LoadingConfig,
     pub analysis: AnalysisConfig,
@@ -257,6 +259,7 @@ impl Config {
 
         let out = top.section("output", &empty)?;
         let output_interval = out.positive("interval", Dim::Time, end_time / 200.0)?;
+        let frame_every = out.positive("frame_every", Dim::Time, 1e-6)?;
         out.finish()?;
         top.finish()?;
 
@@ -281,6 +284,7 @@ impl Config {
             model,
             damage,
             output_interval,
+            frame_every,
             loading,
             analysis,
         })
@@ -353,6 +357,7 @@ impl Config {
         damage.insert("seed".into(), (self.damage.seed as i64).into());
         let mut output = toml::Table::new();
         output.insert("interval".into(), self.output_interval.into());
+        output.insert("frame_every".into(), self.frame_every.into());
         match &self.scene {
             SceneSpec::Bar(b) => {
                 root.insert("scene".into(), "bar".into());

@@ -9,6 +9,9 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 pub mod failures;
+pub mod frames;
+pub mod mcap_file;
+pub mod vtk;
 
 /// Writes `bytes` to `dir/name` atomically (temporary file + rename).
 pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()> {
