@@ -13,6 +13,7 @@ use crate::engine::gpu::GpuEngine;
 use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
 use crate::output::failures::FailureLog;
+use crate::output::frames::Recorder;
 use crate::output::{write_atomic, RingSummary, Series, Summary};
 use crate::scene::{Scene, SceneKind};
 
@@ -70,7 +71,7 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
 pub const RING_MEASURE_TIME: f64 = 40e-6;
 
 /// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
-/// `summary.json`, `failures.csv`, `first_failure.csv`, `profile.csv` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
+/// `summary.json`, `failures.csv`, `first_failure.csv`, `profile.csv`, `run.mcap`, `run.pvd`, `frames/` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
@@ -115,6 +116,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let mut row = series_row(&scene, &state, intact);
     rows.push(row.values(&scene, ledger.add(&row)));
     series.row(rows.last().unwrap()).map_err(io)?;
+    let mut recorder = Recorder::create(&opts.out, &scene, cfg.frame_every, &SeriesRow::header(&scene)).map_err(io)?;
+    recorder.series(rows.last().unwrap()).map_err(io)?;
+    recorder.good(&scene, &state).map_err(io)?;
     let mut failure_log = FailureLog::default();
     failure_log.output_row(&state);
     let mut max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -178,6 +182,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         let residual = ledger.add(&row);
         rows.push(row.values(&scene, residual));
         series.row(rows.last().unwrap()).map_err(io)?;
+        recorder.series(rows.last().unwrap()).map_err(io)?;
         failure_log.output_row(&state);
         max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
         if is_ring {
@@ -187,6 +192,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
             diverged = Some(d);
             break;
         }
+        recorder.good(&scene, &state).map_err(io)?;
         if cfg.dt_update_every > 0 && done - last_dt_update >= cfg.dt_update_every {
             let (v_max, j_max) = speed_and_dilatation(&state);
             dt = scene.stable_dt(v_max, j_max);
@@ -251,6 +257,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         series.finish().map_err(io)?;
     }
     drop(state);
+    recorder.finish().map_err(io)?;
     failure_log.write(&opts.out).map_err(io)?;
     let summary = Summary {
         case: cfg.case.clone(),
