@@ -10,7 +10,7 @@ use plotters::prelude::*;
 /// The font every figure uses (DejaVu Sans, `assets/fonts`, its licence beside it).
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is embedded and known to parse; a failure would only lose the text.
@@ -109,7 +109,7 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
 }
 
 /// An axis label: short, in scientific notation outside [1e-2, 1e4).
-fn tick(v: f64) -> String {
+pub(crate) fn tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
         "0".into()
