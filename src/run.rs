@@ -250,6 +250,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     } else {
         series.finish().map_err(io)?;
     }
+    let damage_grid = crate::output::figures::DamageGrid::of(&scene, &state);
     drop(state);
     failure_log.write(&opts.out).map_err(io)?;
     let summary = Summary {
@@ -282,6 +283,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     };
     let json = serde_json::to_string_pretty(&summary).expect("serialisable summary");
     write_atomic(&opts.out, "summary.json", json.as_bytes()).map_err(io)?;
+    if let Err(e) = crate::output::figures::write(&opts.out, &scene, &summary, &header, &rows, damage_grid.as_ref()) {
+        eprintln!("error: figures not written: {e}");
+    }
     Ok(summary)
 }
 

@@ -1,5 +1,7 @@
 //! Run outputs, never half-written: every file is written beside its final name and renamed into place.
 
+pub mod figures;
+pub mod heatmap;
 pub mod plot;
 pub mod profile;
 
