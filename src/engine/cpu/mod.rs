@@ -252,6 +252,10 @@ impl CpuEngine {
                     *qm = p * kernel[i].l;
                     *qv = p * kernel[i].c;
                 }
+                // Kept by its upper triangle, as State and the gpu engine hold it: the Jaumann rotation leaves
+                // a rounding-level asymmetry that a snapshot would drop, so that a loaded state would not
+                // continue bit for bit.
+                mp.s = sym_in(&sym_out(&mp.s));
             });
         let mut newly = newly.into_inner().unwrap();
         newly.sort_unstable();
