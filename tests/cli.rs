@@ -143,7 +143,7 @@ fn ctrl_c_ends_a_run_as_interrupted_with_complete_outputs() {
     // Wait until the run is stepping (its series has begun), then interrupt it.
     let partial = out_dir.join(".series.csv.partial");
     let t0 = std::time::Instant::now();
-    while !partial.exists() && t0.elapsed().as_secs() < 60 {
+    while !out_dir.join("series.csv").exists() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(500));

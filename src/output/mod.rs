@@ -1,4 +1,5 @@
-//! Run outputs, never half-written: every file is written beside its final name and renamed into place.
+//! Run outputs, never half-written: every file is written beside its final name and renamed into place
+//! (series.csv grows during the run one whole line at a time, see [`Series`]).
 
 pub mod plot;
 pub mod profile;
@@ -82,42 +83,54 @@ pub struct RingSummary {
     pub probe_angles_rad: [f64; 3],
 }
 
-/// series.csv, streamed to a hidden partial file and renamed into place by [`Series::finish`].
+/// series.csv, grown in place during the run: every row is one complete line written straight to the file
+/// (no buffering), so the file can be read live and is whole after an interruption or a divergence.
 pub struct Series {
     dir: PathBuf,
-    file: std::io::BufWriter<std::fs::File>,
+    file: std::fs::File,
 }
 
 impl Series {
+    /// Starts series.csv with `header`.
     pub fn create(dir: &Path, header: &[&str]) -> std::io::Result<Series> {
-        let mut file = std::io::BufWriter::new(std::fs::File::create(dir.join(".series.csv.partial"))?);
-        writeln!(file, "{}", header.join(","))?;
+        Series::resume(dir, header, &[])
+    }
+
+    /// Rewrites series.csv (atomically) as `header` and the `rows` so far, then goes on appending to it.
+    pub fn resume(dir: &Path, header: &[&str], rows: &[Vec<f64>]) -> std::io::Result<Series> {
+        write_atomic(dir, "series.csv", series_text(header, rows).as_bytes())?;
+        let file = std::fs::OpenOptions::new().append(true).open(dir.join("series.csv"))?;
         Ok(Series { dir: dir.to_path_buf(), file })
     }
 
+    /// Appends one row as one write.
     pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
-        let cells: Vec<String> = values.iter().map(|&v| cell(v)).collect();
-        writeln!(self.file, "{}", cells.join(","))
+        let mut line = values.iter().map(|&v| cell(v)).collect::<Vec<_>>().join(",");
+        line.push('\n');
+        self.file.write_all(line.as_bytes())
     }
 
-    /// Ends the partial file and writes series.csv as `header` and `rows` instead (atomically).
+    /// Replaces series.csv by `header` and `rows` (atomically): the rings' end-of-run rewrite with the probe
+    /// columns.
     pub fn replace(self, header: &[&str], rows: &[Vec<f64>]) -> std::io::Result<()> {
-        let mut text = header.join(",");
-        text.push('\n');
-        for r in rows {
-            text.push_str(&r.iter().map(|&v| cell(v)).collect::<Vec<_>>().join(","));
-            text.push('\n');
-        }
-        // write_atomic's temporary file is the partial file itself: it is replaced, then renamed into place.
         drop(self.file);
-        write_atomic(&self.dir, "series.csv", text.as_bytes())
+        write_atomic(&self.dir, "series.csv", series_text(header, rows).as_bytes())
     }
 
-    pub fn finish(mut self) -> std::io::Result<()> {
-        self.file.flush()?;
-        self.file.get_ref().sync_all()?;
-        std::fs::rename(self.dir.join(".series.csv.partial"), self.dir.join("series.csv"))
+    /// Ends the file (synced to disk).
+    pub fn finish(self) -> std::io::Result<()> {
+        self.file.sync_all()
     }
+}
+
+fn series_text(header: &[&str], rows: &[Vec<f64>]) -> String {
+    let mut text = header.join(",");
+    text.push('\n');
+    for r in rows {
+        text.push_str(&r.iter().map(|&v| cell(v)).collect::<Vec<_>>().join(","));
+        text.push('\n');
+    }
+    text
 }
 
 /// A CSV cell: integers as integers, other numbers in the shortest exponent form that reads back exactly.
