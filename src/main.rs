@@ -3,10 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use ringsph::config::{Config, ConfigError};
 use ringsph::engine::EngineKind;
-use ringsph::run::{run, RunOptions};
+use ringsph::run::{checkpoint, run_with, Restart, RunOptions};
 
 #[derive(Parser, Debug)]
 #[command(name = "ringsph-gpu", version, about = "Total Lagrangian SPH for necking and fragmentation of expanding rings and bars")]
@@ -25,9 +26,17 @@ struct Cli {
     /// Run exactly this many steps (instead of up to the end time)
     #[arg(long)]
     steps: Option<u64>,
-    /// No progress output
+    /// No progress output (nothing on stderr but errors)
     #[arg(long)]
     quiet: bool,
+    /// Write a checkpoint (DIR/checkpoint.bin, the latest only) every this much simulated time, e.g. "10 us";
+    /// a run stopped by --steps or Ctrl-C leaves one anyway
+    #[arg(long, value_name = "TIME", allow_hyphen_values = true)]
+    checkpoint_every: Option<String>,
+    /// Continue the run in DIR from its checkpoint, writing into DIR (the case is DIR/config.toml; the engine
+    /// the checkpoint's unless --engine is given)
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "end_time"])]
+    resume: Option<PathBuf>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -149,7 +158,9 @@ fn utc_stamp() -> String {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let engine_given = matches.value_source("engine") == Some(ValueSource::CommandLine);
     match cli.command {
         Some(Command::Bench { mode: Some(BenchMode::Accuracy), out, quick, only, engines, bar_end, .. }) => {
             accuracy(out, quick, &only, &engines, &bar_end)
@@ -217,17 +228,36 @@ fn main() -> ExitCode {
             }
         }
         None => {
-            let extra: Vec<String> = cli.end_time.iter().map(|t| format!("time.end={t}")).collect();
-            let cfg = match load(&cli.case, &extra) {
-                Ok(c) => c,
-                Err(e) => return config_error(e),
-            };
             if cli.steps == Some(0) {
                 return config_error(ConfigError("--steps = 0: must be positive".into()));
             }
-            let out = cli.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", cfg.case, utc_stamp())));
-            let opts = RunOptions { engine: cli.case.engine.into(), out: out.clone(), steps: cli.steps, quiet: cli.quiet };
-            match run(&cfg, &opts) {
+            let every = match cli.checkpoint_every.as_deref().map(|t| (t, ringsph::config::units::Dim::Time.parse(t))) {
+                None => None,
+                Some((_, Ok(t))) if t > 0.0 => Some(t),
+                Some((t, Ok(_))) => return config_error(ConfigError(format!("--checkpoint-every {t}: must be positive"))),
+                Some((_, Err(e))) => return config_error(ConfigError(format!("--checkpoint-every: {e}"))),
+            };
+            let (cfg, out, from) = match &cli.resume {
+                Some(dir) => match resume(&cli.case, dir) {
+                    Ok((cfg, ck)) => (cfg, dir.clone(), Some(ck)),
+                    Err(e) => return config_error(e),
+                },
+                None => {
+                    let extra: Vec<String> = cli.end_time.iter().map(|t| format!("time.end={t}")).collect();
+                    let cfg = match load(&cli.case, &extra) {
+                        Ok(c) => c,
+                        Err(e) => return config_error(e),
+                    };
+                    let out = cli.out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", cfg.case, utc_stamp())));
+                    (cfg, out, None)
+                }
+            };
+            let engine = match &from {
+                Some(ck) if !engine_given => ck.engine(),
+                _ => cli.case.engine.into(),
+            };
+            let opts = RunOptions { engine, out: out.clone(), steps: cli.steps, quiet: cli.quiet };
+            match run_with(&cfg, &opts, Restart { every, from }) {
                 Ok(s) => {
                     println!(
                         "{}: {} after {} steps ({:.3} us) on {} [{}]; {:.3e} particle-steps/s; energy residual {:.2e}; fragments {}, failed particles {}, first fracture {}",
@@ -283,6 +313,18 @@ fn accuracy(out: Option<PathBuf>, quick: bool, only: &[String], engines: &[Engin
             ExitCode::FAILURE
         }
     }
+}
+
+/// The case and checkpoint of `--resume DIR`: the case is DIR/config.toml (or `case` where it names one,
+/// which must then be the same case), and the checkpoint must be of it.
+fn resume(case: &CaseArgs, dir: &std::path::Path) -> Result<(Config, checkpoint::Checkpoint), ConfigError> {
+    checkpoint::path(dir).map_err(ConfigError)?;
+    let cfg = match (&case.case, &case.config) {
+        (None, None) => Config::load(&dir.join("config.toml"), &case.set)?,
+        _ => load(case, &[])?,
+    };
+    let ck = checkpoint::read(dir, &cfg.to_toml()).map_err(ConfigError)?;
+    Ok((cfg, ck))
 }
 
 fn config_error(e: ConfigError) -> ExitCode {

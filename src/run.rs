@@ -16,6 +16,13 @@ use crate::output::failures::FailureLog;
 use crate::output::{write_atomic, RingSummary, Series, Summary};
 use crate::scene::{Scene, SceneKind};
 
+pub mod checkpoint;
+mod progress;
+
+use checkpoint::Checkpoint;
+use progress::Progress;
+use serde::{Deserialize, Serialize};
+
 /// How to run a case (the CLI's flags other than the config itself).
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -26,7 +33,7 @@ pub struct RunOptions {
     pub quiet: bool,
 }
 
-/// Set by Ctrl-C; the loop stops at the next snapshot with status `interrupted`.
+/// Set by Ctrl-C; the loop stops at the next output row with status `interrupted` (leaving a checkpoint).
 fn interrupted() -> &'static AtomicBool {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| {
@@ -69,13 +76,96 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
 /// The ring measurement time of SPEC §11 (`radial_velocity_40us`, the paper's nominal expansion speed).
 pub const RING_MEASURE_TIME: f64 = 40e-6;
 
+/// Checkpointing of a long run (README "Long runs"): `--checkpoint-every` and `--resume`.
+#[derive(Default)]
+pub struct Restart {
+    /// Simulated time between checkpoints [s]; a run stopped by `--steps` or Ctrl-C leaves one anyway.
+    pub every: Option<f64>,
+    /// The checkpoint to continue from ([`checkpoint::read`] of `RunOptions::out`).
+    pub from: Option<Checkpoint>,
+}
+
+/// Everything of the run loop that goes on from one output row to the next: with the engine's state, what a
+/// checkpoint holds.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct RunState {
+    /// Fragments of the intact scene (the series' reference).
+    intact: usize,
+    /// Steps between output rows (at most `dt_update_every`), fixed at the start.
+    chunk: u64,
+    dt: f64,
+    /// Steps done, the step of the next output row, the step of the last dt update.
+    done: u64,
+    next_row: u64,
+    last_dt_update: u64,
+    /// series.csv's rows so far (rings: without the probe columns) and, for rings, each row's ep per bin.
+    rows: Vec<Vec<f64>>,
+    ep_rows: Vec<(f64, Vec<f64>)>,
+    ledger: EnergyLedger,
+    failure_log: FailureLog,
+    watch: FractureWatch,
+    /// Rings: the last stop at or before 40 us, then the interpolated measurement.
+    at_measure: Option<(f64, BodyMeans)>,
+    measured: Option<BodyMeans>,
+    max_temperature: f64,
+    /// Of the last output row.
+    fragments: usize,
+    failed_particles: usize,
+    /// Wall time of the run's segments before a resume [s].
+    wall: f64,
+}
+
+impl RunState {
+    /// The output row of `state`: appended to the rows, the failure history and (rings) the ep rows.
+    /// Returns the row's energy residual.
+    fn row(&mut self, scene: &Scene, state: &State, bins: &necks::Bins) -> f64 {
+        let row = series_row(scene, state, self.intact);
+        let residual = self.ledger.add(&row);
+        self.rows.push(row.values(scene, residual));
+        self.failure_log.output_row(state);
+        self.max_temperature = state.temp.iter().copied().fold(self.max_temperature, f64::max);
+        if matches!(scene.kind, SceneKind::Ring { .. }) {
+            self.ep_rows.push((state.time, necks::profile(scene, state, bins).ep_mean));
+        }
+        (self.fragments, self.failed_particles) = (row.fragments, row.failed_particles);
+        residual
+    }
+
+    /// Rings: the means at the last stop before 40 us, and at the first after it the interpolated measurement.
+    fn measure_ring(&mut self, scene: &Scene, state: &State) {
+        if self.measured.is_some() {
+            return;
+        }
+        let m = ring_means(scene, state, 0);
+        if state.time <= RING_MEASURE_TIME {
+            self.at_measure = Some((state.time, m));
+        } else if let Some((ta, ma)) = self.at_measure {
+            let w = (RING_MEASURE_TIME - ta) / (state.time - ta);
+            let lerp = |a: f64, b: f64| a + w * (b - a);
+            self.measured = Some(BodyMeans {
+                radius: lerp(ma.radius, m.radius),
+                radial_velocity: lerp(ma.radial_velocity, m.radial_velocity),
+                temperature: lerp(ma.temperature, m.temperature),
+                mean_er: m.mean_er,
+            });
+        }
+    }
+}
+
 /// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
 /// `summary.json`, `failures.csv`, `first_failure.csv`, `profile.csv` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
+    run_with(cfg, opts, Restart::default())
+}
+
+/// [`run`] with checkpoints every `restart.every`, or continuing from `restart.from` (its directory is
+/// `opts.out`; `opts.steps` then counts from the run's start).
+pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
     std::fs::create_dir_all(&opts.out).map_err(io)?;
-    write_atomic(&opts.out, "config.toml", cfg.to_toml().as_bytes()).map_err(io)?;
+    let config_toml = cfg.to_toml();
+    write_atomic(&opts.out, "config.toml", config_toml.as_bytes()).map_err(io)?;
 
     let mut engine = make_engine(opts.engine, scene.clone(), opts.quiet);
     if !opts.quiet {
@@ -93,165 +183,171 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
     let is_ring = matches!(scene.kind, SceneKind::Ring { .. });
     let bins = necks::bins(&scene);
 
-    let mut state = engine.observe();
-    let (v_max, j_max) = speed_and_dilatation(&state);
-    let mut dt = scene.stable_dt(v_max, j_max);
-    engine.set_dt(dt);
+    let (mut rs, mut state, mut series) = match restart.from {
+        None => {
+            let state = engine.observe();
+            let (v_max, j_max) = speed_and_dilatation(&state);
+            let dt = scene.stable_dt(v_max, j_max);
+            engine.set_dt(dt);
+            let every = ((cfg.output_interval / dt).round() as u64).max(1);
+            let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
+            let mut rs = RunState {
+                intact: crate::analysis::fracture::fragments(&scene, &state.active, 0.01),
+                chunk,
+                dt,
+                done: 0,
+                next_row: chunk,
+                last_dt_update: 0,
+                rows: Vec::new(),
+                ep_rows: Vec::new(),
+                ledger: EnergyLedger::default(),
+                failure_log: FailureLog::default(),
+                watch: FractureWatch { check: engine.check_every(), failures: engine.failures(), first: None, on: scene.model.damage },
+                at_measure: None,
+                measured: None,
+                max_temperature: f64::NEG_INFINITY,
+                fragments: 0,
+                failed_particles: 0,
+                wall: 0.0,
+            };
+            // series.csv grows row by row (rings: without the probe columns, added at the end).
+            let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
+            rs.row(&scene, &state, &bins);
+            series.row(rs.rows.last().unwrap()).map_err(io)?;
+            (rs, state, series)
+        }
+        Some(ck) => {
+            engine.load(&ck.state);
+            engine.set_dt(ck.run.dt);
+            if !opts.quiet {
+                eprintln!("resuming at step {} (t = {:.3} us)", ck.state.step, ck.state.time * 1e6);
+            }
+            let series = Series::resume(&opts.out, &SeriesRow::header(&scene), &ck.run.rows).map_err(io)?;
+            (ck.run, ck.state, series)
+        }
+    };
+    let wall0 = rs.wall;
     // Steps left: a fixed count with --steps, else up to the end time at the current dt (which may change).
     let steps_left = |done: u64, time: f64, dt: f64| match opts.steps {
-        Some(total) => total - done,
+        Some(total) => total.saturating_sub(done),
         None => ((cfg.end_time - time) / dt - 1e-9).ceil().max(0.0) as u64,
     };
-    let every = ((cfg.output_interval / dt).round() as u64).max(1);
-    let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
+    let tick = |rs: &RunState, st: &State| progress::Tick { time: st.time, done: rs.done, failed: rs.failed_particles, fragments: rs.fragments };
+    let mut progress = Progress::start(opts.quiet, scene.len(), opts.steps, cfg.end_time, &tick(&rs, &state));
+    let next_checkpoint = |t: f64| restart.every.map(|every| ((t / every + 1e-9).floor() + 1.0) * every);
+    let mut checkpoint_at = next_checkpoint(state.time);
+    let engine_name = engine.name();
+    let save = |rs: &mut RunState, state: &State| {
+        rs.wall = wall0 + started.elapsed().as_secs_f64();
+        checkpoint::write(&opts.out, &config_toml, engine_name, state, rs).map(|_| ())
+    };
 
-    // series.csv grows in a partial file during the run (rings: without the probe columns, which are chosen
-    // after it) and is replaced by the complete file at the end.
-    let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
-    let mut rows: Vec<Vec<f64>> = Vec::new();
-    let mut ep_rows: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut ledger = EnergyLedger::default();
-    let intact = crate::analysis::fracture::fragments(&scene, &state.active, 0.01);
-    let mut row = series_row(&scene, &state, intact);
-    rows.push(row.values(&scene, ledger.add(&row)));
-    series.row(rows.last().unwrap()).map_err(io)?;
-    let mut failure_log = FailureLog::default();
-    failure_log.output_row(&state);
-    let mut max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if is_ring {
-        ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
-    }
-
-    let mut watch = FractureWatch { check: engine.check_every(), failures: engine.failures(), first: None, on: scene.model.damage };
-    let mut at_measure: Option<(f64, BodyMeans)> = None;
-    let mut measured: Option<BodyMeans> = None;
     let mut status = "completed";
     let mut message = None;
     let mut diverged: Option<Divergence> = None;
-    let mut done = 0u64;
-    let mut next_row = chunk;
-    let mut last_dt_update = 0u64;
-    let mut last_print = Instant::now();
     loop {
-        let left = steps_left(done, state.time, dt);
+        let left = steps_left(rs.done, state.time, rs.dt);
         if left == 0 {
             break;
         }
-        let mut n = (next_row - done).min(left);
+        let mut n = (rs.next_row - rs.done).min(left);
         // Rings: stop at the last step before the measurement time and at the first after it.
-        if is_ring && measured.is_none() {
-            let before = ((RING_MEASURE_TIME - state.time) / dt).floor();
+        if is_ring && rs.measured.is_none() {
+            let before = ((RING_MEASURE_TIME - state.time) / rs.dt).floor();
             if before == 0.0 {
                 n = 1;
             } else if before >= 1.0 && (before as u64) < n {
                 n = before as u64;
             }
         }
-        watch.advance(&mut *engine, &scene, n, (state.time, state.step, dt), &mut failure_log)?;
-        done += n;
+        rs.watch.advance(&mut *engine, &scene, n, (state.time, state.step, rs.dt), &mut rs.failure_log)?;
+        rs.done += n;
         drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.observe();
-        if let Some(d) = check_state(&scene, &state, dt) {
+        if let Some(d) = check_state(&scene, &state, rs.dt) {
             diverged = Some(d);
             break;
         }
-        if is_ring && measured.is_none() {
-            let m = ring_means(&scene, &state, 0);
-            if state.time <= RING_MEASURE_TIME {
-                at_measure = Some((state.time, m));
-            } else if let Some((ta, ma)) = at_measure {
-                let w = (RING_MEASURE_TIME - ta) / (state.time - ta);
-                let lerp = |a: f64, b: f64| a + w * (b - a);
-                measured = Some(BodyMeans {
-                    radius: lerp(ma.radius, m.radius),
-                    radial_velocity: lerp(ma.radial_velocity, m.radial_velocity),
-                    temperature: lerp(ma.temperature, m.temperature),
-                    mean_er: m.mean_er,
-                });
+        if is_ring {
+            rs.measure_ring(&scene, &state);
+        }
+        progress.update(&tick(&rs, &state));
+        let end = steps_left(rs.done, state.time, rs.dt) == 0;
+        let at_row = rs.done == rs.next_row;
+        if !at_row {
+            if !end {
+                continue; // an extra stop for the measurement, not an output row
+            }
+            if opts.steps.is_some() {
+                // Stopped between rows by --steps: the checkpoint is the state as a longer run has it here,
+                // before this run's final row.
+                save(&mut rs, &state).map_err(io)?;
             }
         }
-        if done < next_row && steps_left(done, state.time, dt) > 0 {
-            continue; // an extra stop for the measurement, not an output row
-        }
-        next_row = done + chunk;
-        row = series_row(&scene, &state, intact);
-        let residual = ledger.add(&row);
-        rows.push(row.values(&scene, residual));
-        series.row(rows.last().unwrap()).map_err(io)?;
-        failure_log.output_row(&state);
-        max_temperature = state.temp.iter().copied().fold(max_temperature, f64::max);
-        if is_ring {
-            ep_rows.push((state.time, necks::profile(&scene, &state, &bins).ep_mean));
-        }
+        rs.next_row = rs.done + rs.chunk;
+        let residual = rs.row(&scene, &state, &bins);
+        series.row(rs.rows.last().unwrap()).map_err(io)?;
         if let Some(d) = check_energy(&scene, &state, residual, cfg.max_energy_residual) {
             diverged = Some(d);
             break;
         }
-        if cfg.dt_update_every > 0 && done - last_dt_update >= cfg.dt_update_every {
+        if cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every {
             let (v_max, j_max) = speed_and_dilatation(&state);
-            dt = scene.stable_dt(v_max, j_max);
-            engine.set_dt(dt);
-            last_dt_update = done;
+            rs.dt = scene.stable_dt(v_max, j_max);
+            engine.set_dt(rs.dt);
+            rs.last_dt_update = rs.done;
         }
-        if !opts.quiet && last_print.elapsed().as_secs_f64() > 5.0 {
-            last_print = Instant::now();
-            let el = started.elapsed().as_secs_f64();
-            let left = steps_left(done, state.time, dt);
-            eprintln!(
-                "  step {done} of ~{}  t = {:.3} us  {:.0}%  elapsed {el:.0} s, about {:.0} s left  failed {}  fragments {}",
-                done + left,
-                state.time * 1e6,
-                100.0 * done as f64 / (done + left) as f64,
-                el * left as f64 / done as f64,
-                row.failed_particles,
-                row.fragments,
-            );
+        let stop = flag.load(Ordering::SeqCst);
+        if at_row && (stop || (end && opts.steps.is_some()) || checkpoint_at.is_some_and(|t| state.time >= t)) {
+            save(&mut rs, &state).map_err(io)?;
+            checkpoint_at = next_checkpoint(state.time);
         }
-        if flag.load(Ordering::SeqCst) {
+        if stop {
             status = "interrupted";
             message = Some(format!("interrupted at step {}", state.step));
             break;
         }
     }
+    progress.finish();
     if let Some(d) = &diverged {
         status = "diverged";
         message = Some(d.message());
     }
-    let wall = started.elapsed().as_secs_f64();
+    let wall = wall0 + started.elapsed().as_secs_f64();
     let (steps, time) = (state.step, state.time);
 
     // End of run: necks of the final cross-section profile, then (rings) the probes chosen from them.
     let profile = necks::profile(&scene, &state, &bins);
     let neck_bins = necks::find_necks(&profile.area_ratio, cfg.analysis.neck_depth, bins.periodic);
     crate::output::profile::write_profile(&opts.out, &bins, &profile).map_err(io)?;
-    let first_fracture = watch.first.clone();
+    let first_fracture = rs.watch.first.clone();
     let max_damage = (0..scene.len()).filter(|&i| !state.failed[i]).map(|i| state.d[i]).fold(0.0, f64::max);
     let mut header = SeriesRow::header(&scene);
     let mut ring_summary = None;
     if is_ring {
         let probes = probe_bins(&scene, &bins, &profile, &neck_bins, first_fracture.as_ref().map(|f| f.1[0]), cfg.analysis.probe_near_distance);
         header.extend(["probe_neck_ep", "probe_near_ep", "probe_opposite_ep"]);
-        for (r, (_, ep)) in rows.iter_mut().zip(&ep_rows) {
+        for (r, (_, ep)) in rs.rows.iter_mut().zip(&rs.ep_rows) {
             r.extend(probes.iter().map(|&b| ep[b]));
         }
-        write_ep_bins(&opts.out, &bins, &ep_rows).map_err(io)?;
+        write_ep_bins(&opts.out, &bins, &rs.ep_rows).map_err(io)?;
         let loading = engine.loading();
         ring_summary = Some(RingSummary {
-            radial_velocity_40us_m_s: measured.map(|m| m.radial_velocity),
-            mean_temperature_40us_K: measured.map(|m| m.temperature),
+            radial_velocity_40us_m_s: rs.measured.map(|m| m.radial_velocity),
+            mean_temperature_40us_K: rs.measured.map(|m| m.temperature),
             peak_I1_A: loading.first().map_or(0.0, |l| l.peak_i1),
             peak_I2_A: loading.first().map_or(0.0, |l| l.peak_i2),
-            max_temperature_K: max_temperature,
+            max_temperature_K: rs.max_temperature,
             probe_angles_rad: probes.map(|b| bins.centre[b]),
         });
     }
     if is_ring {
-        series.replace(&header, &rows).map_err(io)?;
+        series.replace(&header, &rs.rows).map_err(io)?;
     } else {
         series.finish().map_err(io)?;
     }
     drop(state);
-    failure_log.write(&opts.out).map_err(io)?;
+    rs.failure_log.write(&opts.out).map_err(io)?;
     let summary = Summary {
         case: cfg.case.clone(),
         engine: engine.name().to_string(),
@@ -259,11 +355,11 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         particles: scene.len(),
         pairs: scene.pairs.len(),
         steps,
-        dt_s: dt,
+        dt_s: rs.dt,
         end_time_s: time,
         wall_s: wall,
         particle_steps_per_s: scene.len() as f64 * steps as f64 / wall.max(1e-9),
-        energy_residual: ledger.max_residual,
+        energy_residual: rs.ledger.max_residual,
         status: status.to_string(),
         message,
         diverged_step: diverged.as_ref().map(|d| d.step),
@@ -272,9 +368,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
         kernel_fallbacks: engine.kernel_fallbacks(),
         first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
         first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
-        first_fracture_resolution_s: watch.check as f64 * dt,
-        fragments: row.fragments,
-        failed_particles: row.failed_particles,
+        first_fracture_resolution_s: rs.watch.check as f64 * rs.dt,
+        fragments: rs.fragments,
+        failed_particles: rs.failed_particles,
         max_damage,
         necks: neck_bins.len(),
         neck_at: neck_bins.iter().map(|&b| bins.centre[b]).collect(),
@@ -288,6 +384,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 /// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
 /// engine's failure counter is cheap to read), the active pairs are searched for a section crossed by none
 /// (SPEC §11). Stops looking once the first cut is found, but goes on logging the checks with failures.
+#[derive(Serialize, Deserialize)]
 struct FractureWatch {
     check: u64,
     failures: u64,
@@ -303,14 +400,15 @@ impl FractureWatch {
         if !self.on {
             return engine.advance(steps);
         }
-        let mut done = 0;
+        let (mut done, mut t) = (0, t0);
         while done < steps {
             let k = self.check.min(steps - done);
             engine.advance(k)?;
             done += k;
+            // The time as the engine accumulates it (so that it does not depend on how the steps are split).
+            (0..k).for_each(|_| t += dt);
             let f = engine.failures();
             if f != self.failures {
-                let t = t0 + done as f64 * dt;
                 log.failed(scene, t, step0 + done, self.failures, f, || engine.observe());
                 self.failures = f;
                 if self.first.is_none() {

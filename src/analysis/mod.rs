@@ -192,7 +192,7 @@ pub fn ring_means(scene: &Scene, st: &State, b: usize) -> BodyMeans {
 /// Energy balance over a run: residual `|K + U - K0 - U0 - W_ext - W_stab| / scale`, with `scale` the
 /// largest of `K0 + U0`, `K`, `U` and `|W_ext|` seen so far (SPEC §11, §12: a health figure; the work of the
 /// stabilisation forces is counted, so the residual stays one with them on).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct EnergyLedger {
     start: Option<f64>,
     scale: f64,

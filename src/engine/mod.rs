@@ -40,7 +40,7 @@ pub const STEP_PASSES: [Pass; 6] = [Pass::Loading, Pass::Deformation, Pass::Stre
 
 /// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
 /// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct State {
     pub step: u64,
     pub time: f64,
@@ -83,7 +83,9 @@ pub struct State {
     pub failed: Vec<bool>,
     /// One bit per CSR pair (bit `k % 32` of word `k / 32`): 1 while the pair is active (SPEC §7).
     pub active: Vec<u32>,
-    /// Per-particle kernel normalisation (SPEC §1), derived from `active`.
+    /// Per-particle kernel normalisation (SPEC §1), derived from `active` (so not serialised: a loaded state
+    /// without it gets it from the engine's Kernel pass).
+    #[serde(skip)]
     pub kernel: Vec<KernelCorrection>,
     /// The loading of each body (empty without currents), at the state's time.
     pub loading: Vec<BodyLoading>,

@@ -65,7 +65,7 @@ pub struct RingGeometry {
 }
 
 /// What an engine's per-step reduction gives: mass-weighted means over the body's particles (SPEC §8).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BodyMeans {
     /// Mean cylindrical radius of the current positions [m].
     pub radius: f64,

@@ -29,13 +29,14 @@ fn record(st: &State, i: usize) -> [f64; 5] {
 }
 
 /// The first failed particle: index, material, and its rows `(t, ep, epdot, p, s_eq, D)`.
+#[derive(serde::Serialize, serde::Deserialize)]
 struct First {
     particle: usize,
     material: u32,
     rows: Vec<[f64; 6]>,
 }
 
-#[derive(Default)]
+#[derive(Default, serde::Serialize, serde::Deserialize)]
 pub struct FailureLog {
     /// `(t, step, new failures, failed in all)` of each check in which particles failed.
     checks: Vec<(f64, u64, u64, u64)>,
