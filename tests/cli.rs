@@ -165,7 +165,7 @@ fn ring_loading_errors_exit_2_naming_the_key_or_the_file_and_line() {
     fails_naming(&["--case", "7kv", "--set", "loading.voltage=\"-7 kV\""], "loading.voltage = \"-7 kV\": must not be negative");
     fails_naming(&["--case", "7kv", "--set", "loading.currents=table"], "loading.table: required with loading.currents = \"table\"");
     fails_naming(&["--case", "7kv", "--set", "loading.currents=plasma"], "loading.currents = \"plasma\"");
-    fails_naming(&["--case", "bar-5k", "--set", "loading.voltage=\"7 kV\""], "loading: a table for a ring in a bar case");
+    fails_naming(&["--case", "bar-5k", "--set", "loading.voltage=\"7 kV\""], "loading.voltage: a table for a ring in a bar case");
     let dir = scratch("tables");
     std::fs::create_dir_all(&dir).unwrap();
     for (name, text, named) in [

@@ -21,13 +21,14 @@ pub(super) fn read_bar(sec: &Section) -> Result<BarSpec> {
     };
     let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));
     if b.dx > b.thickness.min(b.height) {
-        return bad("dx", b.dx, "must not exceed the bar's thickness and height");
+        return bad("dx", b.dx, &format!("must not exceed {} ({:e} m) and {} ({:e} m)", sec.key("thickness"), b.thickness, sec.key("height"), b.height));
     }
     if 2.0 * b.grip + 4.0 * b.dx > b.length {
-        return bad("grip", b.grip, "the two grips leave less than 4 particles of free length");
+        let why = format!("the two grips leave less than 4 particles ({}) of free {} ({:e} m)", sec.key("dx"), sec.key("length"), b.length);
+        return bad("grip", b.grip, &why);
     }
     if b.defect_depth >= b.thickness {
-        return bad("defect_depth", b.defect_depth, "must be less than the thickness");
+        return bad("defect_depth", b.defect_depth, &format!("must be less than {} ({:e} m)", sec.key("thickness"), b.thickness));
     }
     sec.finish()?;
     Ok(b)
@@ -42,10 +43,11 @@ pub(super) fn read_ring(sec: &Section) -> Result<RingSpec> {
         dx: sec.positive("dx", Dim::Length, d.dx)?,
     };
     if r.dx > r.thickness.min(r.height) {
-        return Err(sec.error_at("dx", r.dx, "must not exceed the ring's thickness and height"));
+        let why = format!("must not exceed {} ({:e} m) and {} ({:e} m)", sec.key("thickness"), r.thickness, sec.key("height"), r.height);
+        return Err(sec.error_at("dx", r.dx, &why));
     }
     if r.thickness >= 2.0 * r.radius {
-        return Err(sec.error_at("thickness", r.thickness, "must be less than the diameter"));
+        return Err(sec.error_at("thickness", r.thickness, &format!("must be less than the diameter (2 {} = {:e} m)", sec.key("radius"), 2.0 * r.radius)));
     }
     sec.finish()?;
     Ok(r)

@@ -140,11 +140,17 @@ pub(super) fn read(sec: &Section, ring: &RingSpec, base: &Path) -> Result<Loadin
         return Err(k.error_at(
             "radius",
             coil.radius,
-            &format!("the coil's turns (radius + wire_radius = {:e} m) overlap the ring (inner radius {inner:e} m)", coil.radius + coil.wire_radius),
+            &format!(
+                "the coil's turns ({} + {} = {:e} m) overlap the ring (inner radius ring.radius - ring.thickness / 2 = {inner:e} m)",
+                k.key("radius"),
+                k.key("wire_radius"),
+                coil.radius + coil.wire_radius
+            ),
         ));
     }
     if turns > 1 && coil.pitch < 2.0 * coil.wire_radius {
-        return Err(k.error_at("pitch", coil.pitch, "turns overlap each other (pitch below twice the wire radius)"));
+        let why = format!("the {} = {turns} turns overlap each other (pitch below twice {})", k.key("turns"), k.key("wire_radius"));
+        return Err(k.error_at("pitch", coil.pitch, &why));
     }
     k.finish()?;
 
@@ -167,7 +173,7 @@ pub(super) fn read(sec: &Section, ring: &RingSpec, base: &Path) -> Result<Loadin
         (_, None) => None,
     };
     if currents == "circuit" && voltage <= 0.0 {
-        return Err(sec.error_at("voltage", voltage, "must be positive with currents = \"circuit\""));
+        return Err(sec.error_at("voltage", voltage, &format!("must be positive with {} = \"circuit\"", sec.key("currents"))));
     }
     sec.finish()?;
     Ok(LoadingConfig { currents, radial_velocity, table, circuit, coil, conductor })

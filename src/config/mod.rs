@@ -123,6 +123,7 @@ pub fn apply_override(root: &mut toml::Table, assignment: &str) -> Result<()> {
     let value = value.trim();
     let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
         .ok()
+        .filter(|t| t.len() == 1)
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(value.to_string()));
     let parts: Vec<&str> = key.split('.').collect();
@@ -168,13 +169,18 @@ impl Config {
         }
     }
 
+    /// Errors are one line: control characters a `--set` or a key carried are shown escaped.
     fn parse(text: &str, origin: &str, stem: &str, base: &Path, overrides: &[String], prepare: impl FnOnce(&mut toml::Table)) -> Result<Config> {
-        let mut root: toml::Table = toml::from_str(text).map_err(|e| ConfigError(format!("{origin}: {}", e.message())))?;
+        let mut root: toml::Table = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| format!(":{}", text.as_bytes()[..s.start.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1));
+            let line = line.unwrap_or_default();
+            ConfigError(format!("{origin}{line}: {}", e.message().lines().collect::<Vec<_>>().join(": ")))
+        })?;
         prepare(&mut root);
         for o in overrides {
-            apply_override(&mut root, o)?;
+            apply_override(&mut root, o).map_err(ConfigError::one_line)?;
         }
-        Config::from_table_in(&root, stem, base)
+        Config::from_table_in(&root, stem, base).map_err(ConfigError::one_line)
     }
 
     /// Validates a parsed table. `default_case` names the case when the table does not; relative file
@@ -188,6 +194,10 @@ impl Config {
         let empty = toml::Table::new();
         let top = Section::new("", root);
         let case = top.string("case")?.unwrap_or_else(|| default_case.to_string());
+        if case.is_empty() || case.contains(['/', '\\']) || case == "." || case == ".." {
+            // It names the run directory (runs/CASE-TIME).
+            return Err(top.error("case", &case.into(), "must be a non-empty name without path separators"));
+        }
         let scene_kind = top.choice("scene", &["bar", "ring"], "bar")?;
 
         let (material_preset, material) = read_material(&top.section("material", &empty)?)?;
@@ -238,7 +248,7 @@ impl Config {
         let (scene, loading) = match scene_kind.as_str() {
             "ring" => {
                 if top.has("bar") {
-                    return Err(ConfigError("bar: a table for a bar in a ring case".into()));
+                    return Err(ConfigError(format!("{}: a table for a bar in a ring case (scene = \"ring\")", top.leaf_key("bar"))));
                 }
                 let ring = read_ring(&top.section("ring", &empty)?)?;
                 let loading = loading::read(&top.section("loading", &empty)?, &ring, base)?;
@@ -247,7 +257,7 @@ impl Config {
             _ => {
                 for t in ["ring", "loading"] {
                     if top.has(t) {
-                        return Err(ConfigError(format!("{t}: a table for a ring in a bar case")));
+                        return Err(ConfigError(format!("{}: a table for a ring in a bar case (scene = \"bar\")", top.leaf_key(t))));
                     }
                 }
                 (SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?), LoadingConfig::default())
@@ -256,6 +266,9 @@ impl Config {
         let analysis = read_analysis(&top.section("analysis", &empty)?)?;
 
         let out = top.section("output", &empty)?;
+        if !out.has("interval") && end_time / 200.0 == 0.0 {
+            return Err(time.error_at("end", end_time, "too short for the default output.interval (time.end / 200)"));
+        }
         let output_interval = out.positive("interval", Dim::Time, end_time / 200.0)?;
         out.finish()?;
         top.finish()?;
@@ -417,7 +430,7 @@ fn read_material(sec: &Section) -> Result<(String, Material)> {
         return Err(sec.error("beta_TQ", &m.taylor_quinney.into(), "must be in [0, 1]"));
     }
     if m.t_melt <= m.t_room {
-        return Err(sec.error("Tm", &m.t_melt.into(), "must exceed Tr"));
+        return Err(sec.error("Tm", &m.t_melt.into(), &format!("must exceed {} = {}", sec.key("Tr"), m.t_room)));
     }
     sec.finish()?;
     Ok((preset, m))

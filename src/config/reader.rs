@@ -18,6 +18,13 @@ impl std::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl ConfigError {
+    /// The message on one line: control characters (a newline in a `--set` value or key) shown escaped.
+    pub fn one_line(self) -> ConfigError {
+        ConfigError(self.0.chars().map(|c| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() }).collect())
+    }
+}
+
 pub type Result<T> = std::result::Result<T, ConfigError>;
 
 pub struct Section<'a> {
@@ -144,10 +151,26 @@ impl<'a> Section<'a> {
         self.table.contains_key(k)
     }
 
-    /// Fails on the first key that was never read.
+    /// The full dotted key of the first value under key `k` (`k` itself where it holds no table), as the
+    /// user wrote it: `--set no.such.key=1` is named `no.such.key`, not `no`.
+    pub fn leaf_key(&self, k: &str) -> String {
+        let mut key = self.key(k);
+        let mut v = self.table.get(k);
+        while let Some(toml::Value::Table(t)) = v {
+            let Some((sub, next)) = t.iter().next() else { break };
+            key = format!("{key}.{sub}");
+            v = Some(next);
+        }
+        key
+    }
+
+    /// Fails on the first key that was never read, naming its full dotted key.
     pub fn finish(&self) -> Result<()> {
         let used = self.used.borrow();
         match self.table.keys().find(|k| !used.contains(*k)) {
+            Some(k) if self.leaf_key(k) != self.key(k) => {
+                Err(ConfigError(format!("{}: unknown key ({}: no such table)", self.leaf_key(k), self.key(k))))
+            }
             Some(k) => Err(ConfigError(format!("{}: unknown key", self.key(k)))),
             None => Ok(()),
         }

@@ -63,7 +63,8 @@ impl Dim {
                     Some(k) => (&num[..k], num[k + 1..].parse::<i32>().map_err(|_| bad())?),
                     None => (num, 0),
                 };
-                format!("{mant}e{}", e + exp).parse::<f64>().map_err(|_| bad())
+                let e = e.checked_add(*exp).ok_or_else(bad)?;
+                format!("{mant}e{e}").parse::<f64>().map_err(|_| bad())
             }
             None => {
                 let names: Vec<&str> = units.iter().map(|(u, _)| *u).filter(|u| !u.is_empty()).collect();
@@ -86,5 +87,7 @@ mod tests {
         assert_eq!(Dim::Stress.parse("-2.5e-1 GPa").unwrap(), -2.5e8);
         assert!(Dim::Length.parse("3 us").unwrap_err().contains("accepted: m, cm, mm, um"));
         assert!(Dim::Length.parse("abc").is_err());
+        // An exponent that overflows with the unit's is refused, not wrapped around to a tiny number.
+        assert!(Dim::Stress.parse("1e2147483647 GPa").is_err());
     }
 }
