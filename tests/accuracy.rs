@@ -19,6 +19,9 @@ fn quick_pulse_bench_writes_the_table_and_the_plot() {
     assert_eq!(json["quick"], true);
     let gpu = json["gpu_adapter"].is_string();
     assert!(gpu || json["gpu_skipped"].is_string(), "a missing gpu must be said: {json}");
+    if !gpu {
+        common::no_adapter(json["gpu_skipped"].as_str().unwrap_or_default());
+    }
     let rows = json["rows"].as_array().unwrap();
     // 2 resolutions x (shepard, corrected hg 0, corrected with the shipped hourglass) x engines.
     assert_eq!(rows.len(), if gpu { 12 } else { 6 });

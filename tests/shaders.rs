@@ -1,5 +1,7 @@
 //! Every WGSL shader (common.wgsl + pass) parses, validates and builds a pipeline for each entry point.
 
+mod common;
+
 use ringsph::engine::gpu::{device, shaders};
 
 #[test]
@@ -7,7 +9,7 @@ fn every_shader_compiles() {
     let gpu = match device::open() {
         Ok(g) => g,
         Err(e) => {
-            println!("skipped: {e}");
+            common::no_adapter(&e);
             return;
         }
     };

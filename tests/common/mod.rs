@@ -96,7 +96,17 @@ pub fn scripted_failure(slabs: usize) -> (Arc<Scene>, ringsph::engine::State, Ve
     scripted_failure_with(slabs, &[])
 }
 
-/// The gpu engine, or `None` (after printing why) when there is no adapter.
+/// A GPU test without an adapter: skipped (after printing why), or failed where `RINGSPH_REQUIRE_GPU=1`
+/// (CI, which installs lavapipe: there a missing adapter is a broken setup, not a reason to pass).
+pub fn no_adapter(why: &str) {
+    match std::env::var("RINGSPH_REQUIRE_GPU").as_deref() {
+        Ok("1") => panic!("RINGSPH_REQUIRE_GPU=1 and no GPU adapter: {why}"),
+        Ok("0") | Ok("") | Err(_) => println!("skipped: {why}"),
+        Ok(other) => panic!("RINGSPH_REQUIRE_GPU={other:?}: expected 1 (or 0, unset)"),
+    }
+}
+
+/// The gpu engine, or `None` (after printing why) when there is no adapter; see [`no_adapter`].
 pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine> {
     use ringsph::engine::Engine;
     match ringsph::engine::gpu::GpuEngine::new(scene.clone()) {
@@ -105,7 +115,7 @@ pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine>
             Some(g)
         }
         Err(e) if e.starts_with("no GPU adapter") => {
-            println!("skipped: {e}");
+            no_adapter(&e);
             None
         }
         Err(e) => panic!("gpu engine: {e}"),
@@ -142,24 +152,30 @@ pub fn run_case(case: &str, sets: &[&str], engine: ringsph::engine::EngineKind, 
     RunOutput { summary, header, rows }
 }
 
-/// Per series column: `max_rows |a - b| / max_rows |b|`; `energy_residual`, itself a ratio, absolute.
+/// Per series column, `energy_residual` included: `max_rows |a - b| / max_rows |b|`.
 pub fn series_differences(a: &RunOutput, b: &RunOutput) -> Vec<(String, f64)> {
     assert_eq!(a.header, b.header);
     assert_eq!(a.rows.len(), b.rows.len());
     a.header
         .iter()
         .map(|name| {
-            let (x, y) = (a.column(name), b.column(name));
-            let figure = if name == "energy_residual" {
-                x.iter().zip(&y).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
-            } else {
-                let xs: Vec<[f64; 1]> = x.iter().map(|&v| [v]).collect();
-                let ys: Vec<[f64; 1]> = y.iter().map(|&v| [v]).collect();
-                rel_diff(&xs, &ys)
-            };
-            (name.clone(), figure)
+            let xs: Vec<[f64; 1]> = a.column(name).iter().map(|&v| [v]).collect();
+            let ys: Vec<[f64; 1]> = b.column(name).iter().map(|&v| [v]).collect();
+            (name.clone(), rel_diff(&xs, &ys))
         })
         .collect()
+}
+
+/// The tolerance of a series column of a gpu run against the cpu's: `tol`, and for `energy_residual` (a
+/// small difference of energies, relative to their scale) also what f32 resolves of it, `eps_f32` on that
+/// scale, relative to the cpu's largest residual (on the 8 kV ring's first 200 steps: residual 4.3e-6,
+/// f32 resolution 2.8% of it, gpu - cpu measured 0.65%).
+pub fn series_tolerance(cpu: &RunOutput, name: &str, tol: f64) -> f64 {
+    if name != "energy_residual" {
+        return tol;
+    }
+    let largest = cpu.column(name).iter().map(|x| x.abs()).fold(0.0, f64::max);
+    tol + f32::EPSILON as f64 / largest
 }
 
 /// Total linear momentum `sum m v` of a state.
