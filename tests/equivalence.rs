@@ -2,7 +2,8 @@
 //! and with hourglass control; then whole steps. Metric per field: `max_i |gpu_i - cpu_i| / max_i |cpu_i|`.
 //!
 //! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence -- --nocapture` to see the figures.
-//! Without an adapter every test prints `skipped: no GPU adapter` and passes. The fracture topology (SPEC §7)
+//! Without an adapter every test prints `skipped: no GPU adapter` and passes
+//! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run). The fracture topology (SPEC §7)
 //! beyond the Fracture row of the pass comparison is in tests/equivalence_fracture.rs.
 
 mod common;
@@ -153,6 +154,23 @@ fn change1(after: &[f64], before: &[f64]) -> Vec<[f64; 1]> {
     after.iter().zip(before).map(|(a, b)| [a - b]).collect()
 }
 
+/// The change of a scalar field over a pass (or run), gpu against cpu, relative to the change's own scale:
+/// `max_i |(g_i - g0_i) - (c_i - s0_i)| / max_i |c_i - s0_i|`, `g0` being the gpu's loaded state (its f32
+/// copy of `s0`), so that the totals the state was loaded with do not hide an error in the change. Allowed:
+/// `tol` plus the f32 storage of the gpu's totals (one rounding, `eps_f32 max_i |g_i|`, on that scale).
+fn check_change(r: &mut Report, label: &str, tol: f64, (g, g0): (&[f64], &[f64]), (c, s0): (&[f64], &[f64])) {
+    let dg = change1(g, g0);
+    let dc = change1(c, s0);
+    let scale = dc.iter().map(|d| d[0].abs()).fold(0.0, f64::max);
+    if scale == 0.0 {
+        // Unchanged on the cpu (e.g. D before any particle reaches the damage threshold): so on the gpu.
+        r.check(&format!("{label} (none on the cpu: gpu change, absolute)"), dg.iter().map(|d| d[0].abs()).fold(0.0, f64::max), 0.0);
+        return;
+    }
+    let storage = f32::EPSILON as f64 * g.iter().map(|x| x.abs()).fold(0.0, f64::max) / scale;
+    r.check(&format!("{label} (f32 storage {storage:.1e})"), rel_diff(&dg, &dc), tol + storage);
+}
+
 /// Loads `st` into both engines, runs `pass`, returns `(gpu, cpu)` snapshots.
 fn run_both(gpu: &mut GpuEngine, cpu: &mut CpuEngine, st: &State, pass: Pass) -> (State, State) {
     gpu.load(st);
@@ -194,6 +212,8 @@ fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
     r.check("deformation: H = F - I", rel_diff(&h_of(&g.f), &h_of(&c.f)), TOL);
     r.check("deformation: Fdot", rel_diff(&g.fdot, &c.fdot), TOL);
 
+    gpu.load(&st);
+    let g0 = gpu.snapshot();
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Stress);
     let trise = |s: &State| s.temp.iter().zip(&scene.material).map(|(t, &m)| [t - scene.materials[m as usize].t_room]).collect::<Vec<_>>();
     r.check("stress: s", rel_diff(&g.s, &c.s), TOL);
@@ -208,10 +228,12 @@ fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
     let newly = c.failed.iter().zip(&st.failed).filter(|(a, b)| **a && !**b).count();
     r.check(&format!("stress: failed flags differing ({newly} new)"), failed_diff as f64, 0.0);
     assert!(newly > 0, "the shared state should make some particles fail");
-    r.info("stress: dep", rel_diff(&change1(&g.ep, &st.ep), &change1(&c.ep, &st.ep)));
-    r.info("stress: dD", rel_diff(&change1(&g.d, &st.d), &change1(&c.d, &st.d)));
-    r.info("stress: de", rel_diff(&change1(&g.e, &st.e), &change1(&c.e, &st.e)));
-    r.info("stress: dT", rel_diff(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
+    // The changes over the pass, which the loaded totals (ep to 0.3, e and wp to 2e4) would otherwise hide.
+    check_change(&mut r, "stress: change of ep", TOL, (&g.ep, &g0.ep), (&c.ep, &st.ep));
+    check_change(&mut r, "stress: change of D", TOL, (&g.d, &g0.d), (&c.d, &st.d));
+    check_change(&mut r, "stress: change of T", TOL, (&g.temp, &g0.temp), (&c.temp, &st.temp));
+    check_change(&mut r, "stress: change of e", TOL, (&g.e, &g0.e), (&c.e, &st.e));
+    check_change(&mut r, "stress: change of wp", TOL, (&g.wp, &g0.wp), (&c.wp, &st.wp));
 
     // Fracture after that stress pass (SPEC §7): the loaded failures and the stress pass's own.
     gpu.run_pass(Pass::Fracture);
@@ -302,6 +324,7 @@ fn steps_match() {
         let scene = bar_scene(mode, hourglass, viscosity);
         let Some(mut gpu) = gpu_engine(&scene) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
+        let (g0, c0) = (gpu.snapshot(), cpu.snapshot());
         let dt = scene.stable_dt(30.0, 1.0);
         gpu.set_dt(dt);
         cpu.set_dt(dt);
@@ -320,9 +343,13 @@ fn steps_match() {
         r.check("steps: s", rel_diff(&g.s, &c.s), 1e-3);
         r.check("steps: p", rel_diff(&scalar(&g.p), &scalar(&c.p)), 1e-3);
         r.check("steps: wext", rel_diff(&scalar(&g.wext), &scalar(&c.wext)), 1e-3);
-        if max_ep > 0.0 {
-            r.check("steps: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
-        }
+        assert!(max_ep > 0.0, "the 200 steps should be plastic");
+        r.check("steps: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), 1e-3);
+        // D from its random initial values (model6), T from room temperature, e from zero.
+        r.check("steps: D", rel_diff(&scalar(&g.d), &scalar(&c.d)), 1e-3);
+        check_change(&mut r, "steps: change of D", 1e-3, (&g.d, &g0.d), (&c.d, &c0.d));
+        check_change(&mut r, "steps: change of T", 1e-3, (&g.temp, &g0.temp), (&c.temp, &c0.temp));
+        check_change(&mut r, "steps: change of e", 1e-3, (&g.e, &g0.e), (&c.e, &c0.e));
         if hourglass > 0.0 {
             let sum = |s: &State| s.wstab.iter().sum::<f64>();
             assert!(sum(&c) < 0.0, "the stabilisation forces should have done (negative) work: {}", sum(&c));
@@ -359,10 +386,9 @@ fn corrected_kernel_reproduces_identity() {
     assert!(worst < 1e-5, "{worst}");
 }
 
-/// Reads series.csv into (header, rows).
 /// The shipped `bar-5k` case, 200 steps through the runner on both engines: every series column within
-/// 1e-3 relative (`max_rows |gpu - cpu| / max_rows |cpu|`); `energy_residual`, itself a ratio, within 1e-3
-/// absolute.
+/// 1e-3 relative (`max_rows |gpu - cpu| / max_rows |cpu|`), `energy_residual` too (beyond what f32 resolves
+/// of it: `common::series_tolerance`).
 #[test]
 fn bar_5k_series_match_after_200_steps() {
     use ringsph::engine::EngineKind;
@@ -377,7 +403,7 @@ fn bar_5k_series_match_after_200_steps() {
     println!("bar-5k, 200 steps, {} rows:", cpu.rows.len());
     let mut r = Report::new();
     for (name, figure) in common::series_differences(&gpu, &cpu) {
-        r.check(&format!("series: {name}"), figure, 1e-3);
+        r.check(&format!("series: {name}"), figure, common::series_tolerance(&cpu, &name, 1e-3));
     }
     r.finish();
 }

@@ -3,7 +3,8 @@
 //! the loaded state or found by the GPU's own stress pass; and over 200 steps in which particles fail.
 //!
 //! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence_fracture -- --nocapture` to see the
-//! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes.
+//! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes
+//! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run).
 
 mod common;
 
@@ -327,8 +328,9 @@ fn bar_5k_breaks_alike_on_both_engines() {
     assert!(intact > 10, "rows before the first failure: {intact}");
     let head = |r: &common::RunOutput| common::RunOutput { summary: r.summary.clone(), header: r.header.clone(), rows: r.rows[..intact].to_vec() };
     for (name, figure) in common::series_differences(&head(&gpu), &head(&cpu)) {
-        println!("  series {name} before the first failure: {figure:.2e}");
-        assert!(figure <= 1e-3, "{name}: {figure}");
+        let tol = common::series_tolerance(&head(&cpu), &name, 1e-3);
+        println!("  series {name} before the first failure: {figure:.2e} (tol {tol:.1e})");
+        assert!(figure <= tol, "{name}: {figure}");
     }
     // After it, which particle fails at which step is decided in f32 against f64 near D = D_c, and the
     // failures feed each other: measured 263 (cpu) against 262 (gpu) failed at the end, at most 3 apart in a

@@ -4,7 +4,8 @@
 //! coupled circuit and a measured table.
 //!
 //! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence_ring -- --nocapture` to see the
-//! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes.
+//! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes
+//! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run).
 
 mod common;
 
@@ -182,7 +183,9 @@ fn compare_passes(source: Source) {
     r.check("loading+deformation+stress: T - Tr", rel_diff(&trise(&scene, &g), &trise(&scene, &c)), TOL);
     r.check("loading+deformation+stress: e", rel_diff(&scalar(&g.e), &scalar(&c.e)), TOL);
     r.check("loading+deformation+stress: ep", rel_diff(&scalar(&g.ep), &scalar(&c.ep)), TOL);
-    r.info("loading+deformation+stress: dT", rel_diff(&change1(&g.temp, &st.temp), &change1(&c.temp, &st.temp)));
+    for (name, gf, cf, sf) in [("T", &g.temp, &c.temp, &st.temp), ("e", &g.e, &c.e, &st.e)] {
+        r.check(&format!("loading+deformation+stress: change of {name}"), rel_diff(&change1(gf, sf), &change1(cf, sf)), TOL);
+    }
 
     // The force pass with this step's body force: the loading pass, then the state loaded again (the
     // engines keep the last body force across a load, as CpuEngine does), then the force pass alone.
@@ -343,8 +346,8 @@ fn loading_alone_does_not_drift() {
 }
 
 /// The shipped 8 kV case at dx = 0.25 mm, 200 steps from t = 0 through the runner on both engines: every
-/// series column within 1e-3 relative (`energy_residual`, itself a ratio, within 1e-3 absolute), as the
-/// bar-5k test.
+/// series column within 1e-3 relative (`energy_residual` too, beyond what f32 resolves of it:
+/// `common::series_tolerance`), as the bar-5k test.
 #[test]
 fn ring_8kv_series_match_after_200_steps() {
     use ringsph::engine::EngineKind;
@@ -361,7 +364,7 @@ fn ring_8kv_series_match_after_200_steps() {
     println!("8kv at dx 0.25 mm, 200 steps, {} rows:", cpu.rows.len());
     let mut r = Report::new();
     for (name, figure) in common::series_differences(&gpu, &cpu) {
-        r.check(&format!("series: {name}"), figure, 1e-3);
+        r.check(&format!("series: {name}"), figure, common::series_tolerance(&cpu, &name, 1e-3));
     }
     let (g, c) = (gpu.summary.ring.as_ref().unwrap(), cpu.summary.ring.as_ref().unwrap());
     r.check("summary: peak I1", rel(g.peak_I1_A, c.peak_I1_A), TOL_STEPS_LOADING);
