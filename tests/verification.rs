@@ -210,18 +210,18 @@ fn free_vibration_conserves_energy_and_momentum() {
         println!("xsph eps {eps}: {steps} steps (10 periods of {:.2} us): energy residual {residual:.3e}, momentum drift {dp:.2e}, max ep {ep_max:.1e}", period * 1e6);
         assert_eq!(ep_max, 0.0, "the vibration must stay elastic");
         assert!(dp < 1e-10, "momentum drift {dp}");
-        if eps == 0.0 {
-            assert!(residual < 5e-3, "energy residual {residual}");
-        }
+        // Measured: 9.24e-5 (XSPH off), 9.49e-5 (XSPH on); the limit is ~2.6x that.
+        assert!(residual < 2.5e-4, "xsph eps {eps}: energy residual {residual}");
     }
 }
 
 #[test]
 fn uniform_tension_stays_uniform() {
     // A bar held at uniform elastic tension by both grips. A tensile instability would make F_xx clump and
-    // grow; what remains is a stationary ripple near the grips (measured: ~10% of the strain with
-    // `corrected`, ~4% with `shepard`, constant from step 250 to 2000), far below 1% of F_xx.
-    for mode in ["corrected", "shepard"] {
+    // grow; what remains is a stationary ripple near the grips. The spread of F_xx is taken relative to the
+    // strain F_xx - 1 (3e-4 here), not to F_xx: measured 10.3% (step 250) and 10.6% (step 1000) of the strain
+    // with `corrected`, 4.3% and 4.5% with `shepard`; the limits are ~2.3x those.
+    for (mode, limit) in [("corrected", 0.25), ("shepard", 0.1)] {
         let m = format!("kernel.mode={mode}");
         let mut scene = small_bar(6.0, &[&m, "bar.grip=\"0.25 mm\""]);
         for v in scene.v0.iter_mut() {
@@ -250,11 +250,9 @@ fn uniform_tension_stays_uniform() {
                 100.0 * spread / mean,
                 100.0 * spread / (mean - 1.0)
             );
-            if mode == "corrected" {
-                assert!(spread < 0.01 * mean);
-            }
+            assert!(spread < limit * (mean - 1.0), "{mode}: spread {spread:e} against the strain {:e}", mean - 1.0);
             spreads.push(spread / (mean - 1.0));
         }
-        assert!(spreads[1] < 1.5 * spreads[0] && spreads[1] < 0.2, "{mode}: the non-uniformity grows: {spreads:?}");
+        assert!(spreads[1] < 1.5 * spreads[0], "{mode}: the non-uniformity grows: {spreads:?}");
     }
 }
