@@ -27,11 +27,30 @@ pub(super) struct PairKernels {
 /// Memory the cpu engine may spend on cached pair kernels.
 pub const PAIR_CACHE_BYTES: usize = 256 << 20;
 
+impl super::CpuEngine {
+    /// As [`CpuEngine::new`](super::CpuEngine::new), with the pair kernels cached only while they fit
+    /// `bytes` instead of [`PAIR_CACHE_BYTES`] (0: always on the fly, as the largest scenes run).
+    pub fn with_pair_cache_bytes(scene: std::sync::Arc<Scene>, bytes: usize) -> Self {
+        let mut e = Self::new(scene);
+        e.cache = PairKernels::build_within(&e.scene, e.spline, bytes);
+        e
+    }
+
+    /// Whether the pair kernels are cached (else evaluated on the fly).
+    pub fn pair_kernels_cached(&self) -> bool {
+        self.cache.is_some()
+    }
+}
+
 impl PairKernels {
     pub(super) fn build(scene: &Scene, spline: Spline) -> Option<Self> {
+        Self::build_within(scene, spline, PAIR_CACHE_BYTES)
+    }
+
+    fn build_within(scene: &Scene, spline: Spline, bytes: usize) -> Option<Self> {
         let x0 = |i: usize| v3(&scene.x0[i]);
         let n = scene.pairs.len();
-        if n * (8 + 24) > PAIR_CACHE_BYTES {
+        if n * (8 + 24) > bytes {
             return None;
         }
         let mut w = vec![0.0; n];
