@@ -13,7 +13,7 @@ use crate::engine::gpu::GpuEngine;
 use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
 use crate::output::failures::FailureLog;
-use crate::output::frames::Recorder;
+use crate::output::frames::{Mark, Recorder};
 use crate::output::{write_atomic, RingSummary, Series, Summary};
 use crate::scene::{Scene, SceneKind};
 
@@ -114,6 +114,8 @@ pub(crate) struct RunState {
     failed_particles: usize,
     /// Wall time of the run's segments before a resume [s].
     wall: f64,
+    /// How far run.mcap and frames/ had gone at the checkpoint.
+    recorded: Mark,
 }
 
 impl RunState {
@@ -211,6 +213,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 fragments: 0,
                 failed_particles: 0,
                 wall: 0.0,
+                recorded: Mark::default(),
             };
             // series.csv grows row by row (rings: without the probe columns, added at the end).
             let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
@@ -235,7 +238,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         r.good(&scene, &state).map_err(io)?;
         r
     } else {
-        Recorder::resume(&opts.out, &scene, cfg.frame_every, &SeriesRow::header(&scene), state.time).map_err(io)?
+        Recorder::resume(&opts.out, &scene, cfg.frame_every, &SeriesRow::header(&scene), rs.recorded, &state).map_err(io)?
     };
     let wall0 = rs.wall;
     // Steps left: a fixed count with --steps, else up to the end time at the current dt (which may change).
@@ -293,6 +296,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 // Stopped between rows by --steps: the checkpoint is the state as a longer run has it here,
                 // before this run's final row.
                 recorder.flush().map_err(io)?;
+                rs.recorded = recorder.mark();
                 save(&mut rs, &state).map_err(io)?;
             }
         }
@@ -314,6 +318,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         let stop = flag.load(Ordering::SeqCst);
         if at_row && (stop || (end && opts.steps.is_some()) || checkpoint_at.is_some_and(|t| state.time >= t)) {
             recorder.flush().map_err(io)?;
+            rs.recorded = recorder.mark();
             save(&mut rs, &state).map_err(io)?;
             checkpoint_at = next_checkpoint(state.time);
         }

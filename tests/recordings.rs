@@ -12,7 +12,7 @@ use foxglove::Decode as _;
 use ringsph::config::Config;
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, EngineKind};
-use ringsph::output::frames::{Frame, Recorder, FIELDS, POINT_LEN};
+use ringsph::output::frames::{Frame, Mark, Recorder, FIELDS, POINT_LEN};
 use ringsph::output::mcap_file::{log_time, NS_PER_SIMULATED_S, PARTICLES, SERIES};
 use ringsph::output::Summary;
 use ringsph::run::{run, RunOptions};
@@ -224,7 +224,10 @@ fn a_resumed_recording_keeps_what_came_before_and_goes_on() {
     let t = rows[7][0];
     let kept = pvd(&dir).into_iter().filter(|s| s.0 <= t).collect::<Vec<_>>();
     assert_eq!(kept.len(), 3);
-    let mut rec = Recorder::resume(&dir, &scene, cfg.frame_every, &header, t).unwrap();
+    // The checkpoint of row 7: 8 rows and 3 frames recorded; its state becomes the last good frame.
+    let mut at = CpuEngine::new(Arc::new(scene.clone())).observe();
+    at.time = t;
+    let mut rec = Recorder::resume(&dir, &scene, cfg.frame_every, &header, Mark { rows: 8, frames: 3 }, &at).unwrap();
     assert_eq!(pvd(&dir), kept);
     let mut names: Vec<String> = std::fs::read_dir(dir.join("frames")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     names.sort();
@@ -254,8 +257,11 @@ fn a_resumed_recording_keeps_what_came_before_and_goes_on() {
     let cut = common::scratch("rec-resume-cut");
     std::fs::create_dir_all(&cut).unwrap();
     std::fs::write(cut.join(".run.mcap.partial"), &bytes[..bytes.len() * 3 / 5]).unwrap();
-    Recorder::resume(&cut, &scene, cfg.frame_every, &header, 1.0).unwrap().finish().unwrap();
-    let read = messages(&std::fs::read(cut.join("run.mcap")).unwrap());
+    let all = Mark { rows: usize::MAX, frames: usize::MAX };
+    Recorder::resume(&cut, &scene, cfg.frame_every, &header, all, &at).unwrap().finish().unwrap();
+    let mut read = messages(&std::fs::read(cut.join("run.mcap")).unwrap());
+    // The last message is the final frame of `at` that finish adds.
+    assert_eq!(read.pop().map(|m| (m.0, m.1)), Some((PARTICLES.to_string(), log_time(t))));
     assert!(!read.is_empty() && read.len() < before.len(), "{} of {}", read.len(), before.len());
     assert!(on(&read, PARTICLES).count() >= 2);
     assert!(read.iter().zip(&before).all(|(a, b)| a == b), "a prefix of the original");

@@ -66,6 +66,29 @@ fn assert_identical(a: &Path, b: &Path, files: &[&str]) {
     assert_eq!(summary_but_wall(a), summary_but_wall(b));
 }
 
+/// run.mcap's messages `(topic, log time, payload)`, run.pvd, and every frames/ file `(name, bytes)`.
+type Recordings = (Vec<(String, u64, Vec<u8>)>, String, Vec<(String, Vec<u8>)>);
+
+/// The recordings of a run.
+fn recordings(dir: &Path) -> Recordings {
+    let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
+    let msgs = mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned())).collect();
+    let mut frames: Vec<(String, Vec<u8>)> =
+        std::fs::read_dir(dir.join("frames")).unwrap().map(|e| e.unwrap().path()).map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())).collect();
+    frames.sort();
+    (msgs, read(dir, "run.pvd"), frames)
+}
+
+/// The recordings of `b` are `a`'s: the same messages, frames and run.pvd.
+fn assert_same_recordings(a: &Path, b: &Path) {
+    let (ra, rb) = (recordings(a), recordings(b));
+    assert!(ra.0.len() > 2 && ra.2.len() > 1, "something recorded");
+    assert_eq!(ra.0.len(), rb.0.len(), "run.mcap message counts");
+    assert!(ra.0 == rb.0, "run.mcap messages differ");
+    assert_eq!(ra.1, rb.1, "run.pvd");
+    assert!(ra.2 == rb.2, "frames/ differ");
+}
+
 fn dirs(name: &str) -> (PathBuf, PathBuf) {
     (scratch(&format!("{name}-whole")), scratch(&format!("{name}-resumed")))
 }
@@ -85,6 +108,7 @@ fn cpu_bar_resumed_across_failures_is_bit_identical() {
     assert_eq!(summary(&whole)["steps"], 887);
     assert!(summary(&whole)["first_fracture_time_s"].is_number());
     assert_identical(&whole, &parts, &["series.csv", "failures.csv", "first_failure.csv", "profile.csv"]);
+    assert_same_recordings(&whole, &parts);
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&parts);
 }
@@ -102,6 +126,7 @@ fn cpu_ring_resumed_across_the_40us_measurement_is_bit_identical() {
     assert!(summary(&parts)["radial_velocity_40us_m_s"].is_null());
     resume(&parts, &[]);
     assert_identical(&whole, &parts, &["series.csv", "ep_bins.csv", "profile.csv", "failures.csv"]);
+    assert_same_recordings(&whole, &parts);
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&parts);
 }

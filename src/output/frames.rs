@@ -8,6 +8,8 @@
 use std::io;
 use std::path::{Path, PathBuf};
 
+use serde::{Deserialize, Serialize};
+
 use super::mcap_file::McapRecording;
 use super::vtk;
 use crate::engine::State;
@@ -78,6 +80,16 @@ pub struct Recorder {
     frames: Vec<(f64, String)>,
     /// The frame of the last good row when it is not among the frames written.
     last_good: Option<Frame>,
+    /// Series rows recorded.
+    rows: usize,
+}
+
+/// How far a recording has gone (kept in a checkpoint): series rows and frames written so far, not counting
+/// the final frame that [`Recorder::finish`] may add.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Mark {
+    pub rows: usize,
+    pub frames: usize,
 }
 
 impl Recorder {
@@ -89,18 +101,20 @@ impl Recorder {
         }
         std::fs::create_dir_all(&frames_dir)?;
         let mcap = McapRecording::create(dir, scene, frame_every, header)?;
-        Ok(Recorder { dir: dir.to_path_buf(), clock: Clock::after(frame_every, -1.0), mcap, frames: vec![], last_good: None })
+        Ok(Recorder { dir: dir.to_path_buf(), clock: Clock::after(frame_every, -1.0), mcap, frames: vec![], last_good: None, rows: 0 })
     }
 
-    /// Continues the recordings in `dir` of a run resumed at simulated time `t`: run.mcap is rebuilt from
-    /// the existing one (the unfinished partial file of an interrupted run, read up to where it is
-    /// readable, else the finished run.mcap) with its messages at times `<= t`; the frames of frames/ at
-    /// times `> t` are removed and run.pvd is rewritten without them.
-    pub fn resume(dir: &Path, scene: &Scene, frame_every: f64, header: &[&str], t: f64) -> io::Result<Recorder> {
-        let mcap = McapRecording::resume(dir, scene, frame_every, header, t)?;
+    /// Continues the recordings in `dir` of a run resumed from a checkpoint taken at `mark` with `state`:
+    /// run.mcap is rebuilt from the existing one (the unfinished partial file of an interrupted run, read up
+    /// to where it is readable, else the finished run.mcap) with its first `mark.rows` series rows and
+    /// `mark.frames` frames; later frames of frames/ are removed and run.pvd is rewritten without them. So a
+    /// resumed run records what the uninterrupted run records (the final frame an interrupted run adds is
+    /// dropped); `state` becomes the last good frame unless it is the last frame kept.
+    pub fn resume(dir: &Path, scene: &Scene, frame_every: f64, header: &[&str], mark: Mark, state: &State) -> io::Result<Recorder> {
+        let mcap = McapRecording::resume(dir, scene, frame_every, header, mark)?;
         let frames_dir = dir.join("frames");
         std::fs::create_dir_all(&frames_dir)?;
-        let frames: Vec<(f64, String)> = vtk::read_pvd(dir)?.into_iter().filter(|(time, _)| *time <= t).collect();
+        let frames: Vec<(f64, String)> = vtk::read_pvd(dir)?.into_iter().take(mark.frames).collect();
         for entry in std::fs::read_dir(&frames_dir)? {
             let name = entry?.file_name().to_string_lossy().into_owned();
             if !frames.iter().any(|(_, f)| *f == name) {
@@ -109,11 +123,18 @@ impl Recorder {
         }
         vtk::write_pvd(dir, &frames)?;
         let last = frames.last().map_or(-1.0, |f| f.0);
-        Ok(Recorder { dir: dir.to_path_buf(), clock: Clock::after(frame_every, last), mcap, frames, last_good: None })
+        let last_good = (last != state.time).then(|| Frame::new(scene, state));
+        Ok(Recorder { dir: dir.to_path_buf(), clock: Clock::after(frame_every, last), mcap, frames, last_good, rows: mark.rows })
+    }
+
+    /// How far the recording has gone, for a checkpoint.
+    pub fn mark(&self) -> Mark {
+        Mark { rows: self.rows, frames: self.frames.len() }
     }
 
     /// At every output row: its series values (in the header's order; the first is `t_s`).
     pub fn series(&mut self, values: &[f64]) -> io::Result<()> {
+        self.rows += 1;
         self.mcap.series(values)
     }
 

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use foxglove::messages::{packed_element_field::NumericType, PackedElementField, PointCloud, Pose, Quaternion, Timestamp, Vector3};
 use foxglove::Encode as _;
 
-use super::frames::{Frame, FIELDS, POINT_LEN};
+use super::frames::{Frame, Mark, FIELDS, POINT_LEN};
 use crate::scene::Scene;
 
 /// The point cloud topic.
@@ -60,11 +60,11 @@ impl McapRecording {
         Self::open(dir, PARTIAL, scene, frame_every, header)
     }
 
-    /// The recording of a run resumed at simulated time `t`: the messages at times `<= t` of the
-    /// existing recording in `dir` (`.run.mcap.partial` if there is one, read up to where it is readable:
+    /// The recording of a run resumed at `mark`: the first `mark.frames` frames and `mark.rows` series rows
+    /// of the existing recording in `dir` (`.run.mcap.partial` if there is one, read up to where it is readable:
     /// it is the newest; else `run.mcap`; else none), then whatever comes next. The finished run.mcap, if
     /// any, stays until [`McapRecording::finish`] replaces it.
-    pub fn resume(dir: &Path, scene: &Scene, frame_every: f64, header: &[&str], t: f64) -> io::Result<McapRecording> {
+    pub fn resume(dir: &Path, scene: &Scene, frame_every: f64, header: &[&str], mark: Mark) -> io::Result<McapRecording> {
         let bytes = match std::fs::read(dir.join(PARTIAL)) {
             Ok(b) => b,
             Err(e) if e.kind() == io::ErrorKind::NotFound => match std::fs::read(dir.join("run.mcap")) {
@@ -75,7 +75,7 @@ impl McapRecording {
             Err(e) => return Err(e),
         };
         let mut rec = Self::open(dir, REBUILT, scene, frame_every, header)?;
-        let limit = log_time(t);
+        let mut left = [mark.frames, mark.rows];
         if !bytes.is_empty() {
             let stream = ::mcap::MessageStream::new_with_options(&bytes, ::mcap::read::Options::IgnoreEndMagic.into()).map_err(mcap_err)?;
             // A partial file ends in an unfinished chunk or record: keep what reads before it.
@@ -85,7 +85,8 @@ impl McapRecording {
                     SERIES => 1,
                     _ => continue,
                 };
-                if m.log_time <= limit {
+                if left[k] > 0 {
+                    left[k] -= 1;
                     rec.write(k, m.log_time, &m.data)?;
                 }
             }
