@@ -8,8 +8,6 @@ use std::time::Instant;
 use crate::analysis::divergence::{check_energy, check_state, Divergence};
 use crate::analysis::{necks, ring_means, series_row, EnergyLedger, SeriesRow};
 use crate::config::Config;
-use crate::engine::cpu::CpuEngine;
-use crate::engine::gpu::GpuEngine;
 use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
 use crate::output::failures::FailureLog;
@@ -46,20 +44,9 @@ fn interrupted() -> &'static AtomicBool {
     })
 }
 
-/// The engine of `kind` for a scene; `gpu` falls back to `cpu` with a printed notice when no adapter exists.
-pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Box<dyn Engine> {
-    match kind {
-        EngineKind::Cpu => Box::new(CpuEngine::new(scene)),
-        EngineKind::Gpu => match GpuEngine::new(scene.clone()) {
-            Ok(e) => Box::new(e),
-            Err(why) => {
-                if !quiet {
-                    eprintln!("notice: gpu engine unavailable ({why}); running the cpu engine");
-                }
-                Box::new(CpuEngine::new(scene))
-            }
-        },
-    }
+/// The engine of `kind` for a scene and why it was chosen ([`crate::engine::select::make`]).
+pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> (Box<dyn Engine>, String) {
+    crate::engine::select::make(kind, scene, quiet)
 }
 
 /// Largest particle speed and largest `J` of a state (for the CFL step).
@@ -170,7 +157,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     let config_toml = cfg.to_toml();
     write_atomic(&opts.out, "config.toml", config_toml.as_bytes()).map_err(io)?;
 
-    let mut engine = make_engine(opts.engine, scene.clone(), opts.quiet);
+    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet);
     if !opts.quiet {
         eprintln!(
             "{}: {} particles, {} pairs; engine {} on {}",
@@ -370,6 +357,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     drop(state);
     recorder.finish().map_err(io)?;
     rs.failure_log.write(&opts.out).map_err(io)?;
+    let plan = engine.passes(&scene);
     let summary = Summary {
         case: cfg.case.clone(),
         engine: engine.name().to_string(),
@@ -388,6 +376,9 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         diverged_particle: diverged.as_ref().map(|d| d.particle),
         diverged_quantity: diverged.map(|d| d.quantity),
         kernel_fallbacks: engine.kernel_fallbacks(),
+        engine_choice,
+        passes_run: plan.run,
+        passes_skipped: plan.skipped,
         first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
         first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
         first_fracture_resolution_s: rs.watch.check as f64 * rs.dt,

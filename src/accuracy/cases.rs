@@ -28,6 +28,7 @@ pub fn engine(kind: EngineKind, scene: Arc<Scene>) -> Result<Box<dyn Engine>, St
     Ok(match kind {
         EngineKind::Cpu => Box::new(CpuEngine::new(scene)),
         EngineKind::Gpu => Box::new(GpuEngine::new(scene)?),
+        EngineKind::Auto => return Err("the accuracy bench names its engines: cpu or gpu, not auto".into()),
     })
 }
 
@@ -35,6 +36,7 @@ pub fn kind_name(kind: EngineKind) -> &'static str {
     match kind {
         EngineKind::Cpu => "cpu",
         EngineKind::Gpu => "gpu",
+        EngineKind::Auto => "auto",
     }
 }
 
@@ -42,6 +44,7 @@ fn precision(kind: EngineKind) -> &'static str {
     match kind {
         EngineKind::Cpu => "f64",
         EngineKind::Gpu => "f32",
+        EngineKind::Auto => "f64 or f32",
     }
 }
 

@@ -11,6 +11,10 @@
 
 pub mod cpu;
 pub mod gpu;
+pub mod plan;
+pub mod select;
+
+pub use plan::PassPlan;
 
 use crate::loading::BodyLoading;
 use crate::physics::kernel::KernelCorrection;
@@ -156,6 +160,8 @@ impl State {
 pub enum EngineKind {
     Cpu,
     Gpu,
+    /// A hardware GPU where there is one, else the cpu engine ([`select::make`]).
+    Auto,
 }
 
 pub trait Engine {
@@ -202,4 +208,14 @@ pub trait Engine {
     fn run_pass(&mut self, pass: Pass);
     /// Blocks until all work handed to the engine has completed (for timing).
     fn finish(&mut self) {}
+    /// The passes and pair terms this engine runs on `scene` and those it skips, with why (summary.json).
+    /// Both engines decide on the same conditions ([`PassPlan::of`]); fracture work counts as run once a
+    /// particle has failed.
+    fn passes(&mut self, scene: &Scene) -> PassPlan {
+        PassPlan::of(scene, self.failures())
+    }
+    /// Device memory allocated by the engine [bytes] (gpu); `None` where the state is in host memory.
+    fn device_bytes(&self) -> Option<u64> {
+        None
+    }
 }

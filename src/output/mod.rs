@@ -53,6 +53,11 @@ pub struct Summary {
     pub diverged_quantity: Option<String>,
     /// Particles whose `corrected` kernel fell back to `shepard` (SPEC §7).
     pub kernel_fallbacks: usize,
+    /// Which engine ran and why (`--engine auto|gpu|cpu`, engine::select).
+    pub engine_choice: String,
+    /// The passes and pair terms run, and those skipped with why (engine::plan).
+    pub passes_run: Vec<String>,
+    pub passes_skipped: Vec<crate::engine::plan::Skipped>,
     /// First time some section is crossed by no active pair, detected when failures happen (SPEC §11).
     pub first_fracture_time_s: Option<f64>,
     /// Where: the cut sections at that time (bar: `x` [m]; ring: angle [rad]).

@@ -194,6 +194,10 @@ impl Engine for GpuEngine {
         STEPS_PER_SUBMIT
     }
 
+    fn device_bytes(&self) -> Option<u64> {
+        self.gpu.device.generate_allocator_report().map(|r| r.total_allocated_bytes)
+    }
+
     fn set_dt(&mut self, dt: f64) {
         self.dt = dt;
         self.params.set_dt(dt);
