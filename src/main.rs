@@ -50,15 +50,16 @@ struct CaseArgs {
     /// Override a field: dotted.key=value (repeatable), e.g. --set bar.v_end=150 --set kernel.mode=corrected
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
-    /// Engine: gpu (WGSL on wgpu; falls back to cpu when no adapter) or cpu (f64 reference)
-    #[arg(long, value_enum, default_value = "gpu")]
+    /// Engine: auto (a hardware GPU where there is one, else cpu: on software adapters such as lavapipe the
+    /// cpu engine is faster), gpu (WGSL on wgpu on any adapter; falls back to cpu when none) or cpu (f64)
+    #[arg(long, value_enum, default_value = "auto")]
     engine: EngineArg,
 }
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Throughput of an engine on a case: particle-steps/s, pair-interactions/s, time per pass, peak memory;
-    /// or `bench accuracy`: run time against error (elastic pulse, breathing ring, bar; both kernel modes,
+    /// Throughput of engines on cases (DIR/bench.json and a printed table): particle-steps/s,
+    /// pair-interactions/s, bytes moved against the copy bandwidth, time per pass, peak memory; or `bench accuracy`: run time against error (elastic pulse, breathing ring, bar; both kernel modes,
     /// cpu f64 and gpu f32), written to DIR/accuracy.json, accuracy.md and accuracy.png
     Bench {
         /// `accuracy`: the run time against error table instead of a throughput figure
@@ -69,7 +70,10 @@ enum Command {
         /// Timed steps
         #[arg(long, default_value_t = 50)]
         steps: u64,
-        /// accuracy: output directory [default: runs/accuracy-<UTC time>]
+        /// Throughput: the shipped cases (comma-separated), unless --case or --config names one
+        #[arg(long, value_delimiter = ',', default_value = "bar-5k,bar-45k,bar-366k,7kv")]
+        cases: Vec<String>,
+        /// Output directory [default: runs/bench-<UTC time>, accuracy: runs/accuracy-<UTC time>]
         #[arg(long)]
         out: Option<PathBuf>,
         /// accuracy: the two coarsest resolutions of each case only (a smoke test)
@@ -78,7 +82,8 @@ enum Command {
         /// accuracy: the cases (comma-separated): pulse, ring, bar
         #[arg(long, value_delimiter = ',', default_value = "pulse,ring,bar")]
         only: Vec<String>,
-        /// accuracy: the engines (comma-separated): cpu (f64), gpu (f32; skipped when no adapter)
+        /// The engines (comma-separated): accuracy: cpu (f64), gpu (f32; skipped when no adapter); throughput:
+        /// one row per engine [default there: --engine]
         #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,gpu")]
         engines: Vec<EngineArg>,
         /// accuracy: simulated time of the bar runs (the 0.0625 mm cpu reference costs ~45 s of 2 cores per us)
@@ -130,6 +135,7 @@ enum BenchMode {
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
 enum EngineArg {
+    Auto,
     Gpu,
     Cpu,
 }
@@ -139,6 +145,7 @@ impl From<EngineArg> for EngineKind {
         match e {
             EngineArg::Gpu => EngineKind::Gpu,
             EngineArg::Cpu => EngineKind::Cpu,
+            EngineArg::Auto => EngineKind::Auto,
         }
     }
 }
@@ -165,21 +172,10 @@ fn main() -> ExitCode {
         Some(Command::Bench { mode: Some(BenchMode::Accuracy), out, quick, only, engines, bar_end, .. }) => {
             accuracy(out, quick, &only, &engines, &bar_end)
         }
-        Some(Command::Bench { mode: None, case, steps, .. }) => {
-            let cfg = match load(&case, &[]) {
-                Ok(c) => c,
-                Err(e) => return config_error(e),
-            };
-            match ringsph::bench::throughput(&cfg, case.engine.into(), steps) {
-                Ok(report) => {
-                    println!("{report}");
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+        Some(Command::Bench { mode: None, case, steps, cases, out, engines, .. }) => {
+            let sub = matches.subcommand_matches("bench");
+            let given = |id: &str| sub.and_then(|m| m.value_source(id)) == Some(ValueSource::CommandLine);
+            throughput(&case, steps, &cases, out, if given("engines") { engines } else { vec![case.engine] })
         }
         Some(Command::Calibrate { case, config, set, free, write, start_from_case }) => {
             let prepare = |t: &mut toml::Table| {
@@ -288,8 +284,38 @@ fn main() -> ExitCode {
     }
 }
 
+fn throughput(case: &CaseArgs, steps: u64, cases: &[String], out: Option<PathBuf>, engines: Vec<EngineArg>) -> ExitCode {
+    if steps == 0 {
+        return config_error(ConfigError("--steps = 0: must be positive".into()));
+    }
+    let cfgs = match (&case.case, &case.config) {
+        (None, None) => cases.iter().map(|name| Config::shipped(name, &case.set)).collect::<Result<Vec<_>, _>>(),
+        _ => load(case, &[]).map(|c| vec![c]),
+    };
+    let cfgs = match cfgs {
+        Ok(c) => c,
+        Err(e) => return config_error(e),
+    };
+    let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("bench-{}", utc_stamp())));
+    let engines: Vec<EngineKind> = engines.into_iter().map(Into::into).collect();
+    match ringsph::bench::bench(&cfgs, &engines, steps, &out, &command) {
+        Ok(_) => {
+            println!("wrote {}", out.join("bench.json").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
 fn accuracy(out: Option<PathBuf>, quick: bool, only: &[String], engines: &[EngineArg], bar_end: &str) -> ExitCode {
     use ringsph::accuracy::{bench, Case, Options};
+    if engines.iter().any(|e| matches!(e, EngineArg::Auto)) {
+        return config_error(ConfigError("bench accuracy --engines auto: name the engines, cpu or gpu".into()));
+    }
     let cases = match only.iter().map(|c| Case::parse(c)).collect::<Result<Vec<_>, _>>() {
         Ok(c) => c,
         Err(e) => return config_error(ConfigError(e)),

@@ -1,54 +1,311 @@
-//! Throughput figures (printed, never asserted): particle-steps/s, pair-interactions/s, time per pass and
-//! peak resident memory, for one engine on one case.
+//! Throughput figures (measured, never asserted): `ringsph-gpu bench` runs each case on each engine and
+//! writes `bench.json` (one [`Row`] per case x engine, see README "How fast it is") besides the printed
+//! table: particle-steps/s, pair-interactions/s, the estimated memory traffic against the measured copy
+//! bandwidth, time per pass, what each skippable pair term costs, peak memory.
+
+pub mod hardware;
+pub mod traffic;
 
 use std::fmt::Write;
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::config::Config;
-use crate::engine::{EngineKind, Pass, STEP_PASSES};
-use crate::run::{make_engine, speed_and_dilatation};
+use serde::Serialize;
 
-/// Peak resident set size of this process [bytes] (Linux `VmHWM`), if known.
-pub fn peak_rss() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+use crate::config::Config;
+use crate::engine::cpu::CpuEngine;
+use crate::engine::gpu::GpuEngine;
+use crate::engine::plan::Skipped;
+use crate::engine::{Engine, EngineKind, Pass, STEP_PASSES};
+use crate::output::write_atomic;
+use crate::run::{make_engine, speed_and_dilatation};
+use crate::scene::Scene;
+
+pub use hardware::peak_rss;
+
+/// The cases `bench` runs by default.
+pub const DEFAULT_CASES: [&str; 4] = ["bar-5k", "bar-45k", "bar-366k", "7kv"];
+
+/// The mean time of one pass [ms].
+#[derive(Clone, Debug, Serialize)]
+pub struct PassTime {
+    pub pass: String,
+    pub ms: f64,
 }
 
-pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64) -> Result<String, String> {
-    let t0 = Instant::now();
-    let scene = Arc::new(cfg.build_scene());
-    let setup = t0.elapsed().as_secs_f64();
-    let mut engine = make_engine(kind, scene.clone(), false);
+/// A pass or term the case skips, with the time of its pass as run (the cost of skipping).
+#[derive(Clone, Debug, Serialize)]
+pub struct SkipTime {
+    pub pass: String,
+    pub why: String,
+    /// Time of the pass that holds it (`xsph`: position; `hourglass`, `viscosity`: force) as run [ms].
+    pub pass_ms: f64,
+}
+
+/// What a pair term costs: its pass timed with the term on and off (one of them on an engine built with the
+/// term toggled: `xsph_eps` 0 / 0.5, `hourglass` 0 / 0.3, `viscosity` (0, 0) / (1, 2)).
+#[derive(Clone, Debug, Serialize)]
+pub struct TermCost {
+    /// `xsph`, `hourglass` or `viscosity`.
+    pub term: String,
+    pub pass: String,
+    /// Whether the case has it on.
+    pub on_in_case: bool,
+    pub pass_ms_on: f64,
+    pub pass_ms_off: f64,
+    /// `pass_ms_on - pass_ms_off`: what skipping the term saves per step [ms].
+    pub saves_ms_per_step: f64,
+}
+
+/// One case on one engine.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub case: String,
+    pub engine: String,
+    /// Why this engine ran (`--engine auto|gpu|cpu`).
+    pub engine_choice: String,
+    pub adapter: String,
+    /// cpu: rayon threads; gpu: 1 (one host thread records the steps).
+    pub threads: usize,
+    pub particles: usize,
+    pub pairs: usize,
+    pub steps: u64,
+    /// Scene build and engine start [s].
+    pub setup_s: f64,
+    pub wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub pair_interactions_per_s: f64,
+    /// Estimated bytes moved per particle-step (bench::traffic's model).
+    pub bytes_per_particle_step: f64,
+    /// `bytes_per_particle_step * particle_steps_per_s`.
+    pub bytes_per_s: f64,
+    /// The measured copy bandwidth of the engine's memory (cpu: host memcpy; gpu: buffer-to-buffer copy on
+    /// the adapter) [bytes/s, read + written].
+    pub copy_bandwidth_bytes_per_s: f64,
+    /// `bytes_per_s / copy_bandwidth_bytes_per_s`.
+    pub bandwidth_fraction: f64,
+    pub pass_ms: Vec<PassTime>,
+    pub passes_run: Vec<String>,
+    pub passes_skipped: Vec<SkipTime>,
+    pub term_costs: Vec<TermCost>,
+    /// Peak resident host memory during the case's timed steps (VmHWM, reset before each case) [bytes].
+    pub peak_host_bytes: u64,
+    /// Device memory the engine allocated (gpu, wgpu's allocator report; 0 on the cpu engine) [bytes].
+    pub device_bytes: u64,
+    /// `device_bytes / particles`.
+    pub device_bytes_per_particle: f64,
+}
+
+/// bench.json.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchFile {
+    pub command: String,
+    /// Logical CPUs of the machine.
+    pub cpus: usize,
+    /// Whether the peak memory was reset between cases (else each peak includes the earlier cases').
+    pub peak_reset_per_case: bool,
+    /// The bytes-per-particle-step model (bench::traffic).
+    pub traffic_model: String,
+    pub rows: Vec<Row>,
+}
+
+const TRAFFIC_MODEL: &str = "per pass run: the per-particle arrays read and written once each (gpu: f32 vec4 buffers; cpu: f64 arrays), plus per pair of each neighbour loop the neighbour index and active bit (cpu: and the cached kernel value and gradient where cached); neighbours' data counted as cache hits (compulsory traffic, a lower bound)";
+
+fn engine_of(name: &str, scene: Arc<Scene>) -> Result<Box<dyn Engine>, String> {
+    Ok(if name == "gpu" { Box::new(GpuEngine::new(scene)?) } else { Box::new(CpuEngine::new(scene)) })
+}
+
+fn start(engine: &mut dyn Engine, scene: &Scene) -> Result<(), String> {
     let st = engine.observe();
     let (v_max, j_max) = speed_and_dilatation(&st);
-    engine.set_dt(scene.stable_dt(v_max, j_max));
     drop(st);
+    engine.set_dt(scene.stable_dt(v_max, j_max));
     engine.advance(2)?; // warm-up (pipelines, caches)
     engine.finish();
+    Ok(())
+}
+
+/// Mean time of `reps` runs of `pass` [ms].
+fn time_pass(engine: &mut dyn Engine, pass: Pass, reps: u64) -> f64 {
+    let t = Instant::now();
+    for _ in 0..reps {
+        engine.run_pass(pass);
+    }
+    engine.finish();
+    1e3 * t.elapsed().as_secs_f64() / reps as f64
+}
+
+/// The case's scene with one pair term toggled, and the pass that holds it.
+fn toggled(scene: &Scene, term: &str) -> (Scene, Pass, bool) {
+    let mut s = scene.clone();
+    let n = &mut s.numerics;
+    match term {
+        "xsph" => {
+            let on = n.xsph_eps > 0.0;
+            n.xsph_eps = if on { 0.0 } else { 0.5 };
+            (s, Pass::Position, on)
+        }
+        "hourglass" => {
+            let on = n.hourglass > 0.0;
+            n.hourglass = if on { 0.0 } else { 0.3 };
+            (s, Pass::Force, on)
+        }
+        _ => {
+            let on = n.viscosity.iter().any(|&x| x > 0.0);
+            n.viscosity = if on { [0.0, 0.0] } else { [1.0, 2.0] };
+            (s, Pass::Force, on)
+        }
+    }
+}
+
+fn pass_name(p: Pass) -> String {
+    format!("{p:?}").to_lowercase()
+}
+
+/// One case on one engine: `steps` timed steps, then each pass `steps / 4` times, then the pair terms.
+/// Returns the row and its printed table.
+pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Bandwidth) -> Result<(Row, String), String> {
+    hardware::reset_peak_rss();
+    let t0 = Instant::now();
+    let scene = Arc::new(cfg.build_scene());
+    let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true);
+    start(&mut *engine, &scene)?;
+    let setup_s = t0.elapsed().as_secs_f64();
     let t = Instant::now();
     engine.advance(steps)?;
     engine.finish();
     let wall = t.elapsed().as_secs_f64();
     let (n, pairs) = (scene.len() as f64, scene.pairs.len() as f64);
-    let mut out = String::new();
-    let _ = writeln!(out, "case {}  engine {}  adapter {}", cfg.case, engine.name(), engine.adapter());
-    let _ = writeln!(out, "particles {}  pairs {}  (setup {:.2} s)", scene.len(), scene.pairs.len(), setup);
-    let _ = writeln!(out, "{steps} steps in {wall:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", n * steps as f64 / wall, pairs * steps as f64 / wall);
     let reps = (steps / 4).max(1);
-    let _ = writeln!(out, "time per pass ({reps} repetitions each):");
-    for pass in [Pass::Kernel].into_iter().chain(STEP_PASSES) {
-        let t = Instant::now();
-        for _ in 0..reps {
-            engine.run_pass(pass);
+    let pass_ms: Vec<PassTime> =
+        [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
+    let peak_host_bytes = peak_rss().unwrap_or(0);
+    let device_bytes = engine.device_bytes().unwrap_or(0);
+    let plan = engine.passes(&scene);
+    let name = engine.name();
+    let adapter = engine.adapter();
+    drop(engine);
+    let ms_of = |p: Pass| pass_ms.iter().find(|t| t.pass == pass_name(p)).map_or(0.0, |t| t.ms);
+    let holder = |pass: &str| match pass {
+        "xsph" => Pass::Position,
+        "hourglass" | "viscosity" => Pass::Force,
+        "loading" => Pass::Loading,
+        _ => Pass::Fracture,
+    };
+    let passes_skipped = plan.skipped.iter().map(|Skipped { pass, why }| SkipTime { pass: pass.clone(), why: why.clone(), pass_ms: ms_of(holder(pass)) }).collect();
+    let mut term_costs = Vec::new();
+    for term in ["xsph", "hourglass", "viscosity"] {
+        let (other, pass, on) = toggled(&scene, term);
+        let other = Arc::new(other);
+        let mut e = engine_of(name, other.clone())?;
+        start(&mut *e, &other)?;
+        let (case_ms, other_ms) = (ms_of(pass), time_pass(&mut *e, pass, reps));
+        let (pass_ms_on, pass_ms_off) = if on { (case_ms, other_ms) } else { (other_ms, case_ms) };
+        term_costs.push(TermCost { term: term.into(), pass: pass_name(pass), on_in_case: on, pass_ms_on, pass_ms_off, saves_ms_per_step: pass_ms_on - pass_ms_off });
+    }
+    let bytes = traffic::bytes_per_particle_step(&scene, name, &plan);
+    let copy = bandwidth.of(name)?;
+    let pss = n * steps as f64 / wall;
+    let row = Row {
+        case: cfg.case.clone(),
+        engine: name.to_string(),
+        engine_choice,
+        adapter,
+        threads: if name == "cpu" { rayon::current_num_threads() } else { 1 },
+        particles: scene.len(),
+        pairs: scene.pairs.len(),
+        steps,
+        setup_s,
+        wall_s: wall,
+        particle_steps_per_s: pss,
+        pair_interactions_per_s: pairs * steps as f64 / wall,
+        bytes_per_particle_step: bytes,
+        bytes_per_s: bytes * pss,
+        copy_bandwidth_bytes_per_s: copy,
+        bandwidth_fraction: bytes * pss / copy,
+        pass_ms,
+        passes_run: plan.run,
+        passes_skipped,
+        term_costs,
+        peak_host_bytes,
+        device_bytes,
+        device_bytes_per_particle: device_bytes as f64 / n,
+    };
+    let text = table(&row);
+    Ok((row, text))
+}
+
+/// The printed table of a row.
+fn table(r: &Row) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "case {}  engine {}  adapter {}", r.case, r.engine, r.adapter);
+    let _ = writeln!(out, "engine choice: {}", r.engine_choice);
+    let _ = writeln!(out, "particles {}  pairs {}  (setup {:.2} s)", r.particles, r.pairs, r.setup_s);
+    let _ = writeln!(out, "{} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", r.steps, r.wall_s, r.particle_steps_per_s, r.pair_interactions_per_s);
+    let _ = writeln!(
+        out,
+        "~{:.0} bytes per particle-step: {:.2} GB/s of {:.2} GB/s copy bandwidth ({:.1}%)",
+        r.bytes_per_particle_step,
+        r.bytes_per_s / 1e9,
+        r.copy_bandwidth_bytes_per_s / 1e9,
+        100.0 * r.bandwidth_fraction
+    );
+    let _ = writeln!(out, "time per pass ({} repetitions each):", (r.steps / 4).max(1));
+    for p in &r.pass_ms {
+        let _ = writeln!(out, "  {:<12} {:9.3} ms", p.pass, p.ms);
+    }
+    for s in &r.passes_skipped {
+        let _ = writeln!(out, "  skipped {:<10} ({})", s.pass, s.why);
+    }
+    for c in &r.term_costs {
+        let _ = writeln!(out, "  {:<10} {} pass {:.3} ms on, {:.3} ms off: skipping saves {:.3} ms per step", c.term, c.pass, c.pass_ms_on, c.pass_ms_off, c.saves_ms_per_step);
+    }
+    let _ = writeln!(out, "peak resident memory {:.0} MB", r.peak_host_bytes as f64 / 1e6);
+    if r.device_bytes > 0 {
+        let _ = writeln!(out, "device memory {:.0} MB ({:.0} bytes per particle)", r.device_bytes as f64 / 1e6, r.device_bytes_per_particle);
+    }
+    out
+}
+
+/// The copy bandwidths, measured once per engine kind on first use.
+#[derive(Default)]
+pub struct Bandwidth {
+    cpu: Option<f64>,
+    gpu: Option<f64>,
+}
+
+impl Bandwidth {
+    fn of(&mut self, engine: &str) -> Result<f64, String> {
+        let slot = if engine == "gpu" { &mut self.gpu } else { &mut self.cpu };
+        if slot.is_none() {
+            *slot = Some(if engine == "gpu" { hardware::gpu_copy_bandwidth()? } else { hardware::host_copy_bandwidth() });
         }
-        engine.finish();
-        let _ = writeln!(out, "  {:<12} {:9.3} ms", format!("{pass:?}"), 1e3 * t.elapsed().as_secs_f64() / reps as f64);
+        Ok(slot.unwrap())
     }
-    if let Some(b) = peak_rss() {
-        let _ = writeln!(out, "peak resident memory {:.0} MB", b as f64 / 1e6);
+}
+
+/// Every case on every engine; prints each table as it is done and writes `out/bench.json` at the end.
+pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, out: &Path, command: &str) -> Result<BenchFile, String> {
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    std::fs::create_dir_all(out).map_err(io)?;
+    let mut bandwidth = Bandwidth::default();
+    let mut rows = Vec::new();
+    for cfg in cases {
+        for &kind in engines {
+            let (row, text) = throughput(cfg, kind, steps, &mut bandwidth)?;
+            println!("{text}");
+            rows.push(row);
+        }
     }
-    Ok(out)
+    let file = BenchFile {
+        command: command.to_string(),
+        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        peak_reset_per_case: hardware::reset_peak_rss(),
+        traffic_model: TRAFFIC_MODEL.to_string(),
+        rows,
+    };
+    let json = serde_json::to_string_pretty(&file).expect("serialisable bench");
+    write_atomic(out, "bench.json", json.as_bytes()).map_err(io)?;
+    Ok(file)
 }

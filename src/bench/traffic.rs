@@ -1,0 +1,53 @@
+//! The estimated memory traffic of a step [bytes per particle-step], for the fraction of the copy bandwidth
+//! a run reaches. The model counts, for every pass a step runs, the per-particle arrays the pass reads and
+//! writes (each once: read + written bytes), plus, for each neighbour loop, what is streamed per pair (the
+//! neighbour index and active bit; on the cpu engine also the cached kernel value and gradient where the
+//! pair cache is on). Neighbours' particle data are counted as cache hits: it is the compulsory traffic, a
+//! lower bound on what the memory system moves. Byte counts follow the gpu buffers of
+//! `engine::gpu::buffers` (f32, vec4 rows) and the cpu engine's f64 arrays (nalgebra vectors and matrices,
+//! `MaterialPoint`, `KernelCorrection`).
+
+use crate::engine::PassPlan;
+use crate::scene::Scene;
+
+/// Per pass: its name, bytes per particle (gpu, cpu), and whether it loops over the pairs.
+const PASSES: [(&str, f64, f64, bool); 5] = [
+    // loading: pos0 + disp + vel + flags read, scal (temperature) read and written | u, v read, mp.temp r/w.
+    ("loading", 16.0 * 3.0 + 4.0 + 32.0, 24.0 * 2.0 + 16.0, false),
+    // deformation: pos0, disp, vel, kern (4 rows), flags, offsets, f_off (3 rows) read, hdef, fdot written |
+    // u, v, kernel (L, c, 1/S), failed, F_off read, F, Fdot written.
+    ("deformation", 16.0 * 3.0 + 64.0 + 8.0 + 48.0 + 96.0, 48.0 + 112.0 + 8.0 + 72.0 + 144.0, true),
+    // stress: kern, hdef, fdot read, flags, stress (2 rows), scal, scal2 read and written, qmat (3 rows)
+    // written | F, Fdot, kernel read, the material point (136 B) read and written, Q, q written.
+    ("stress", 64.0 + 96.0 + 8.0 + 64.0 + 64.0 + 48.0, 144.0 + 112.0 + 272.0 + 96.0, false),
+    // force: pos0, disp, hdef, qmat, flags, offsets, vel read, acc written; integrate: acc, bcvel, flags read,
+    // vel, scal2 read and written | Q, q, u, v, F read, the force scratch written and read, acc written, v and
+    // the three works read and written.
+    ("force", 16.0 * 2.0 + 96.0 + 8.0 + 16.0 + 16.0 + 16.0 + 16.0 + 4.0 + 64.0, 96.0 + 48.0 + 72.0 + 144.0 + 24.0 + 48.0 + 48.0, true),
+    // position: pos0, vel, hdef (first row), kern (last row), flags, offsets read, disp read and written |
+    // v, F, failed, 1/S read, u read and written.
+    ("position", 16.0 * 4.0 + 8.0 + 32.0, 24.0 + 72.0 + 16.0 + 48.0, true),
+];
+
+/// Bytes streamed per pair visit: the neighbour index and the active bit.
+const PAIR_LIST: f64 = 4.0 + 0.125;
+/// The cpu engine's cached kernel value and gradient per pair (f64).
+const CPU_PAIR_CACHE: f64 = 32.0;
+
+/// Estimated bytes moved per particle-step by `engine` (`cpu` or `gpu`) on `scene` with `plan`'s passes.
+pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan) -> f64 {
+    let runs = |p: &str| plan.run.iter().any(|r| r == p);
+    let pairs_per_particle = scene.pairs.len() as f64 / scene.len().max(1) as f64;
+    let cached = scene.pairs.len() * CPU_PAIR_CACHE as usize <= crate::engine::cpu::PAIR_CACHE_BYTES;
+    let per_pair = if engine == "cpu" && cached { PAIR_LIST + CPU_PAIR_CACHE } else { PAIR_LIST };
+    PASSES
+        .iter()
+        .filter(|(p, ..)| runs(p))
+        .map(|&(p, gpu, cpu, loops)| {
+            let particle = if engine == "cpu" { cpu } else { gpu };
+            // The position pass loops over pairs only with XSPH on.
+            let loops = loops && (p != "position" || runs("xsph"));
+            particle + if loops { pairs_per_particle * per_pair } else { 0.0 }
+        })
+        .sum()
+}
