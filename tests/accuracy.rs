@@ -69,8 +69,11 @@ fn an_unknown_accuracy_case_is_a_config_error() {
 
 #[test]
 fn bench_with_a_case_still_measures_throughput() {
-    let out = cli().args(["bench", "--case", "bar-5k", "--engine", "cpu", "--steps", "4"]).output().unwrap();
+    let dir = scratch("throughput");
+    let out = cli().args(["bench", "--case", "bar-5k", "--engine", "cpu", "--steps", "4", "--out"]).arg(&dir).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("particle-steps/s") && text.contains("case bar-5k"), "{text}");
+    assert!(dir.join("bench.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -118,7 +118,7 @@ fn gpu_falls_back_to_cpu_with_a_notice_when_no_adapter_exists() {
     let out_dir = scratch("fallback");
     let out = cli()
         .env("WGPU_BACKEND", "metal")
-        .args(["--case", "bar-5k", "--steps", "2", "--out"])
+        .args(["--case", "bar-5k", "--steps", "2", "--engine", "gpu", "--out"])
         .arg(&out_dir)
         .output()
         .unwrap();

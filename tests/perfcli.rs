@@ -1,0 +1,166 @@
+//! `--engine auto`, summary.json's passes run and skipped, and bench.json (issue 9).
+
+mod common;
+
+use common::{cli, scratch};
+use ringsph::engine::Engine;
+
+/// A 4 mm bar-5k (about 1k particles) for quick CLI runs.
+const SMALL: [&str; 4] = ["--case", "bar-5k", "--set", "bar.length=\"4 mm\""];
+
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json")).expect("json")
+}
+
+fn has_gpu_adapter() -> bool {
+    !ringsph::engine::select::adapters().is_empty()
+}
+
+#[test]
+fn auto_picks_the_cpu_engine_on_software_adapters_and_says_why() {
+    let adapters = ringsph::engine::select::adapters();
+    let hardware = adapters.iter().any(|a| a.device_type != wgpu::DeviceType::Cpu);
+    let out = scratch("auto");
+    let run = cli().args(SMALL).args(["--steps", "2", "--out"]).arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let s = summary(&out);
+    let choice = s["engine_choice"].as_str().unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains(&format!("engine: {choice}")), "stderr: {stderr}");
+    if hardware {
+        assert_eq!(s["engine"], "gpu");
+        assert!(choice.starts_with("auto: gpu on ") && choice.contains("hardware adapter: "), "{choice}");
+    } else {
+        assert_eq!(s["engine"], "cpu");
+        let why = if adapters.is_empty() { "auto: cpu (no GPU adapter)".to_string() } else { "auto: cpu (only software adapters: ".to_string() };
+        assert!(choice.starts_with(&why), "{choice}");
+        for a in &adapters {
+            assert!(choice.contains(&format!("{} [{:?}, Cpu]", a.name, a.backend)), "{choice} lacks {}", a.name);
+        }
+    }
+    // --quiet says nothing; --engine cpu says so.
+    let quiet = cli().args(SMALL).args(["--steps", "1", "--quiet", "--engine", "cpu", "--out"]).arg(&out).output().unwrap();
+    assert!(quiet.status.success() && quiet.stderr.is_empty(), "{}", String::from_utf8_lossy(&quiet.stderr));
+    assert_eq!(summary(&out)["engine_choice"], "--engine cpu");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn engine_gpu_still_runs_on_a_software_adapter() {
+    if !has_gpu_adapter() {
+        return common::no_adapter("no adapter for --engine gpu");
+    }
+    let out = scratch("forced-gpu");
+    let run = cli().args(SMALL).args(["--steps", "2", "--engine", "gpu", "--out"]).arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let s = summary(&out);
+    assert_eq!(s["engine"], "gpu");
+    assert!(s["engine_choice"].as_str().unwrap().starts_with("--engine gpu: gpu on "), "{}", s["engine_choice"]);
+    assert_eq!(s["steps"], 2);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+fn names(v: &serde_json::Value) -> Vec<String> {
+    v.as_array().unwrap().iter().map(|x| x.as_str().map_or_else(|| x["pass"].as_str().unwrap().to_string(), str::to_string)).collect()
+}
+
+#[test]
+fn summary_lists_the_passes_run_and_skipped_alike_on_both_engines() {
+    let engines: &[&str] = if has_gpu_adapter() { &["cpu", "gpu"] } else { &["cpu"] };
+    let mut plans = Vec::new();
+    for e in engines {
+        let out = scratch(&format!("passes-{e}"));
+        let sets = ["--set", "numerics.xsph_eps=0", "--set", "numerics.hourglass=0", "--set", "numerics.viscosity_alpha=1"];
+        let run = cli().args(SMALL).args(sets).args(["--steps", "1", "--quiet", "--engine", e, "--out"]).arg(&out).output().unwrap();
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let s = summary(&out);
+        assert_eq!(s["engine"], *e);
+        assert_eq!(names(&s["passes_run"]), ["kernel", "deformation", "stress", "force", "viscosity", "position"]);
+        assert_eq!(names(&s["passes_skipped"]), ["loading", "fracture", "hourglass", "xsph"]);
+        let whys: Vec<&str> = s["passes_skipped"].as_array().unwrap().iter().map(|x| x["why"].as_str().unwrap()).collect();
+        assert_eq!(whys[0], "no loading: bar");
+        assert_eq!(whys[1], "no fracture work while nothing fails");
+        assert!(whys[2].starts_with("hourglass off"));
+        assert_eq!(whys[3], "xsph_eps = 0");
+        plans.push(s["passes_skipped"].clone());
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert!(plans.windows(2).all(|w| w[0] == w[1]));
+}
+
+/// The skip is what it says: with `xsph_eps = 0` the position pass is `u += dt v` on both engines.
+#[test]
+fn without_xsph_the_position_pass_moves_particles_with_their_velocity() {
+    let scene = common::arc(common::small_bar(2.0, &["numerics.xsph_eps=0"]));
+    let dt = scene.stable_dt(10.0, 1.0);
+    let mut engines: Vec<Box<dyn Engine>> = vec![Box::new(ringsph::engine::cpu::CpuEngine::new(scene.clone()))];
+    if let Some(g) = common::gpu_engine(&scene) {
+        engines.push(Box::new(g));
+    }
+    for e in &mut engines {
+        let mut st = e.snapshot();
+        for (i, v) in st.v.iter_mut().enumerate() {
+            *v = [3.0 + (i as f64).sin(), (i as f64 * 0.3).cos(), 0.5];
+        }
+        e.load(&st);
+        e.set_dt(dt);
+        e.run_pass(ringsph::engine::Pass::Position);
+        let after = e.snapshot();
+        let tol = if e.name() == "gpu" { 1e-6 } else { 1e-12 };
+        for i in 0..scene.len() {
+            for a in 0..3 {
+                let want = st.u[i][a] + dt * st.v[i][a];
+                assert!((after.u[i][a] - want).abs() <= tol * dt * 4.0, "{} particle {i}: {} vs {want}", e.name(), after.u[i][a]);
+            }
+        }
+    }
+}
+
+fn all_finite(v: &serde_json::Value, path: &str) {
+    match v {
+        serde_json::Value::Null => panic!("{path} is null"),
+        serde_json::Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{path} = {n}"),
+        serde_json::Value::Array(a) => a.iter().enumerate().for_each(|(k, x)| all_finite(x, &format!("{path}[{k}]"))),
+        serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| all_finite(x, &format!("{path}.{k}"))),
+        _ => {}
+    }
+}
+
+#[test]
+fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
+    let engines = if has_gpu_adapter() { "cpu,gpu" } else { "cpu" };
+    let out = scratch("bench");
+    let run = cli().arg("bench").args(SMALL).args(["--steps", "4", "--engines", engines, "--out"]).arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("particle-steps/s") && stdout.contains("time per pass"), "{stdout}");
+    let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    all_finite(&b, "bench");
+    let rows = b["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), engines.split(',').count());
+    for (r, e) in rows.iter().zip(engines.split(',')) {
+        assert_eq!(r["case"], "bar-5k");
+        assert_eq!(r["engine"], e);
+        assert_eq!(r["steps"], 4);
+        let fields = [
+            "adapter", "threads", "particles", "pairs", "particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step",
+            "copy_bandwidth_bytes_per_s", "bandwidth_fraction", "pass_ms", "passes_run", "passes_skipped", "term_costs",
+            "peak_host_bytes", "device_bytes", "engine_choice",
+        ];
+        for f in fields {
+            assert!(r.get(f).is_some(), "{e}: no {f}");
+        }
+        let n = r["particles"].as_f64().unwrap();
+        assert!(n > 500.0 && n < 2000.0, "{n}");
+        for f in ["particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step", "copy_bandwidth_bytes_per_s", "peak_host_bytes"] {
+            assert!(r[f].as_f64().unwrap() > 0.0, "{e}: {f} = {}", r[f]);
+        }
+        let frac = r["bandwidth_fraction"].as_f64().unwrap();
+        assert!(frac > 0.0 && frac < 1.0, "{e}: fraction {frac}");
+        assert_eq!(names(&r["pass_ms"]), ["kernel", "loading", "deformation", "stress", "fracture", "force", "position"]);
+        let terms: Vec<&str> = r["term_costs"].as_array().unwrap().iter().map(|t| t["term"].as_str().unwrap()).collect();
+        assert_eq!(terms, ["xsph", "hourglass", "viscosity"]);
+        assert_eq!(r["device_bytes"].as_u64().unwrap() > 0, e == "gpu", "{e}: device bytes {}", r["device_bytes"]);
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
