@@ -14,10 +14,11 @@ fn main() {
             std::process::exit(2);
         }
     };
+    let mut bandwidth = ringsph::bench::Bandwidth::default();
     for (kind, name) in [(EngineKind::Cpu, "cpu"), (EngineKind::Gpu, "gpu")] {
         println!("== {name} engine ==");
-        match ringsph::bench::throughput(&cfg, kind, steps) {
-            Ok(report) => println!("{report}"),
+        match ringsph::bench::throughput(&cfg, kind, steps, &mut bandwidth) {
+            Ok((_, report)) => println!("{report}"),
             Err(e) => println!("error: {e}"),
         }
     }

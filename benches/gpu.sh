@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
+# (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them) and `ringsph-gpu bench` on the cases, writing
+# everything (adapter, logs, bench.json, nvidia-smi -q where present) to one folder, in under 8 minutes
+# (a timeout per step). It builds nothing and needs no network: it takes release binaries already built,
+# from target/release (`cargo build --release && cargo test --release --no-run`) or from BINS=DIR.
+#   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
+#   QUICK=1 benches/gpu.sh         # bar-5k only, few steps, the first equivalence test binary only
+#   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR (small enough to carry)
+set -u
+root="$(cd "$(dirname "$0")/.." && pwd)"
+TESTS=(equivalence equivalence_fracture equivalence_ring shaders)
+
+# The newest test binary of a name (cargo's target/release/deps/NAME-HASH), or BINS/NAME.
+test_bin() {
+    if [ -n "${BINS:-}" ]; then
+        echo "$BINS/$1"
+    else
+        ls -t "$root"/target/release/deps/"$1"-* 2>/dev/null | grep -E "/$1-[0-9a-f]+$" | head -1
+    fi
+}
+
+if [ "${1:-}" = "pack" ]; then
+    dir="${2:?usage: benches/gpu.sh pack DIR}"
+    mkdir -p "$dir"
+    objcopy --strip-debug "$root/target/release/ringsph-gpu" "$dir/ringsph-gpu"
+    for t in "${TESTS[@]}"; do
+        b="$(test_bin "$t")"
+        [ -n "$b" ] || { echo "error: no test binary $t: cargo test --release --no-run" >&2; exit 1; }
+        objcopy --strip-debug "$b" "$dir/$t"
+    done
+    du -sh "$dir"
+    exit 0
+fi
+
+OUT="${OUT:-$PWD/gpu-run-$(date -u +%Y%m%dT%H%M%SZ)}"
+mkdir -p "$OUT"
+BIN="${BINS:-$root/target/release}/ringsph-gpu"
+start=$(date +%s)
+log() { echo "[$(( $(date +%s) - start ))s] $*" | tee -a "$OUT/gpu.log"; }
+[ -x "$BIN" ] || { log "error: $BIN not found (cargo build --release, or BINS=DIR)"; exit 1; }
+
+if [ "${QUICK:-0}" = "1" ]; then
+    tests=("${TESTS[0]}"); cases=bar-5k; steps=8; t_test=240; t_bench=120
+else
+    tests=("${TESTS[@]}"); cases=bar-5k,bar-45k,bar-366k,7kv; steps=200; t_test=75; t_bench=150
+fi
+{ uname -a; nproc; date -u; echo "WGPU_BACKEND=${WGPU_BACKEND:-}"; } >"$OUT/machine.txt"
+if command -v nvidia-smi >/dev/null 2>&1; then
+    nvidia-smi -q >"$OUT/nvidia-smi.txt" 2>&1
+    log "GPU: $(nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader 2>/dev/null | head -1)"
+fi
+command -v vulkaninfo >/dev/null 2>&1 && vulkaninfo --summary >"$OUT/vulkaninfo.txt" 2>&1
+
+fails=0
+for t in "${tests[@]}"; do
+    b="$(test_bin "$t")"
+    if [ -z "$b" ] || [ ! -x "$b" ]; then
+        log "error: no test binary $t (cargo test --release --no-run)"; fails=$((fails + 1)); continue
+    fi
+    (cd "$root" && RINGSPH_REQUIRE_GPU=1 timeout "$t_test" "$b" --test-threads 1 --nocapture >"$OUT/test-$t.log" 2>&1)
+    rc=$?
+    adapter=$(grep -m1 "^adapter: " "$OUT/test-$t.log")
+    [ -n "$adapter" ] && [ ! -e "$OUT/adapter.txt" ] && { echo "$adapter" >"$OUT/adapter.txt"; log "$adapter"; }
+    log "tests $t: rc $rc, $(grep -m1 '^test result:' "$OUT/test-$t.log" || echo 'no result (timeout 124?)')"
+    [ $rc -eq 0 ] || fails=$((fails + 1))
+done
+
+log "bench --engines gpu,cpu --cases $cases --steps $steps (timeout ${t_bench}s)"
+timeout "$t_bench" "$BIN" bench --engines gpu,cpu --cases "$cases" --steps "$steps" --out "$OUT/bench" >"$OUT/bench.log" 2>&1
+rc=$?
+log "bench: rc $rc"
+[ $rc -eq 0 ] || fails=$((fails + 1))
+grep -E "^(case|engine choice|[0-9]+ steps|~)" "$OUT/bench.log" | tee -a "$OUT/gpu.log"
+log "done: $fails step(s) failed; everything in $OUT"
+[ $fails -eq 0 ]
