@@ -40,10 +40,11 @@ start=$(date +%s)
 log() { echo "[$(( $(date +%s) - start ))s] $*" | tee -a "$OUT/gpu.log"; }
 [ -x "$BIN" ] || { log "error: $BIN not found (cargo build --release, or BINS=DIR)"; exit 1; }
 
+# Per case: the seconds its bench may take (one bench.json per case, so that a timeout loses one case only).
 if [ "${QUICK:-0}" = "1" ]; then
-    tests=("${TESTS[0]}"); cases=bar-5k; steps=8; t_test=240; t_bench=120
+    tests=("${TESTS[0]}"); cases=(bar-5k:120); steps=8; t_test=240
 else
-    tests=("${TESTS[@]}"); cases=bar-5k,bar-45k,bar-366k,7kv; steps=200; t_test=75; t_bench=150
+    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:90 7kv:40); steps=100; t_test=60
 fi
 { uname -a; nproc; date -u; echo "WGPU_BACKEND=${WGPU_BACKEND:-}"; } >"$OUT/machine.txt"
 if command -v nvidia-smi >/dev/null 2>&1; then
@@ -66,11 +67,14 @@ for t in "${tests[@]}"; do
     [ $rc -eq 0 ] || fails=$((fails + 1))
 done
 
-log "bench --engines gpu,cpu --cases $cases --steps $steps (timeout ${t_bench}s)"
-timeout "$t_bench" "$BIN" bench --engines gpu,cpu --cases "$cases" --steps "$steps" --out "$OUT/bench" >"$OUT/bench.log" 2>&1
-rc=$?
-log "bench: rc $rc"
-[ $rc -eq 0 ] || fails=$((fails + 1))
-grep -E "^(case|engine choice|[0-9]+ steps|~)" "$OUT/bench.log" | tee -a "$OUT/gpu.log"
+for c in "${cases[@]}"; do
+    name="${c%%:*}"; limit="${c##*:}"
+    log "bench --engines gpu,cpu --case $name --steps $steps (timeout ${limit}s)"
+    timeout "$limit" "$BIN" bench --engines gpu,cpu --case "$name" --steps "$steps" --out "$OUT/bench-$name" >"$OUT/bench-$name.log" 2>&1
+    rc=$?
+    log "bench $name: rc $rc"
+    [ $rc -eq 0 ] || fails=$((fails + 1))
+    grep -E "^(case|engine choice|[0-9]+ steps|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
+done
 log "done: $fails step(s) failed; everything in $OUT"
 [ $fails -eq 0 ]

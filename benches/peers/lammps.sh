@@ -49,7 +49,7 @@ if [ -z "$loop" ]; then
     exit 1
 fi
 # "Loop time of T on P procs for N steps with A atoms"
-lmp_rate=$(echo "$loop" | awk '{print $11 * $9 / $4}')
+lmp_rate=$(echo "$loop" | awk '{print $12 * $9 / $4}')
 neighs=$(grep -m1 "^Ave neighs/atom" "$OUTDIR/lammps.log" | awk '{print $4}')
 printf '  %s\n  %.3e particle-steps/s (neighbours per atom %s)\n' "$loop" "$lmp_rate" "$neighs"
 
