@@ -14,10 +14,12 @@ use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
 use crate::output::failures::FailureLog;
 use crate::output::frames::{Mark, Recorder};
-use crate::output::{write_atomic, RingSummary, Series, Summary};
+use crate::output::{write_atomic, Series, Summary};
 use crate::scene::{Scene, SceneKind};
 
+pub mod batch;
 pub mod checkpoint;
+mod finish;
 mod progress;
 
 use checkpoint::Checkpoint;
@@ -119,6 +121,47 @@ pub(crate) struct RunState {
 }
 
 impl RunState {
+    /// The bookkeeping of a run of `cfg` starting from `state` at `dt`, its fracture watch checking every
+    /// `check` steps from `failures` failed particles (`Engine::check_every`, `Engine::failures`).
+    fn start(cfg: &Config, scene: &Scene, state: &State, dt: f64, check: u64, failures: u64) -> RunState {
+        let every = ((cfg.output_interval / dt).round() as u64).max(1);
+        let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
+        RunState {
+            intact: crate::analysis::fracture::fragments(scene, &state.active, 0.01),
+            chunk,
+            dt,
+            done: 0,
+            next_row: chunk,
+            last_dt_update: 0,
+            rows: Vec::new(),
+            ep_rows: Vec::new(),
+            ledger: EnergyLedger::default(),
+            failure_log: FailureLog::default(),
+            watch: FractureWatch { check, failures, first: None, on: scene.model.damage },
+            at_measure: None,
+            measured: None,
+            max_temperature: f64::NEG_INFINITY,
+            fragments: 0,
+            failed_particles: 0,
+            wall: 0.0,
+            recorded: Mark::default(),
+        }
+    }
+
+    /// An output row at `state` (step `done`): the row, written to series.csv and the recording, the next
+    /// row's step set; `Some` where the energy residual says the run diverged (the state then not recorded).
+    fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
+        self.next_row = self.done + self.chunk;
+        let residual = self.row(scene, state, bins);
+        series.row(self.rows.last().unwrap())?;
+        recorder.series(self.rows.last().unwrap())?;
+        if let Some(d) = check_energy(scene, state, residual, cfg.max_energy_residual) {
+            return Ok(Some(d));
+        }
+        recorder.good(scene, state)?;
+        Ok(None)
+    }
+
     /// The output row of `state`: appended to the rows, the failure history and (rings) the ep rows.
     /// Returns the row's energy residual.
     fn row(&mut self, scene: &Scene, state: &State, bins: &necks::Bins) -> f64 {
@@ -193,28 +236,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             let (v_max, j_max) = speed_and_dilatation(&state);
             let dt = scene.stable_dt(v_max, j_max);
             engine.set_dt(dt);
-            let every = ((cfg.output_interval / dt).round() as u64).max(1);
-            let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
-            let mut rs = RunState {
-                intact: crate::analysis::fracture::fragments(&scene, &state.active, 0.01),
-                chunk,
-                dt,
-                done: 0,
-                next_row: chunk,
-                last_dt_update: 0,
-                rows: Vec::new(),
-                ep_rows: Vec::new(),
-                ledger: EnergyLedger::default(),
-                failure_log: FailureLog::default(),
-                watch: FractureWatch { check: engine.check_every(), failures: engine.failures(), first: None, on: scene.model.damage },
-                at_measure: None,
-                measured: None,
-                max_temperature: f64::NEG_INFINITY,
-                fragments: 0,
-                failed_particles: 0,
-                wall: 0.0,
-                recorded: Mark::default(),
-            };
+            let mut rs = RunState::start(cfg, &scene, &state, dt, engine.check_every(), engine.failures());
             // series.csv grows row by row (rings: without the probe columns, added at the end).
             let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
             rs.row(&scene, &state, &bins);
@@ -300,15 +322,10 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 save(&mut rs, &state).map_err(io)?;
             }
         }
-        rs.next_row = rs.done + rs.chunk;
-        let residual = rs.row(&scene, &state, &bins);
-        series.row(rs.rows.last().unwrap()).map_err(io)?;
-        recorder.series(rs.rows.last().unwrap()).map_err(io)?;
-        if let Some(d) = check_energy(&scene, &state, residual, cfg.max_energy_residual) {
+        if let Some(d) = rs.output_row(cfg, &scene, &state, &bins, &mut series, &mut recorder).map_err(io)? {
             diverged = Some(d);
             break;
         }
-        recorder.good(&scene, &state).map_err(io)?;
         if cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every {
             let (v_max, j_max) = speed_and_dilatation(&state);
             rs.dt = scene.stable_dt(v_max, j_max);
@@ -329,81 +346,17 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         }
     }
     progress.finish();
-    if let Some(d) = &diverged {
-        status = "diverged";
-        message = Some(d.message());
-    }
-    let wall = wall0 + started.elapsed().as_secs_f64();
-    let (steps, time) = (state.step, state.time);
-
-    // End of run: necks of the final cross-section profile, then (rings) the probes chosen from them.
-    let profile = necks::profile(&scene, &state, &bins);
-    let neck_bins = necks::find_necks(&profile.area_ratio, cfg.analysis.neck_depth, bins.periodic);
-    crate::output::profile::write_profile(&opts.out, &bins, &profile).map_err(io)?;
-    let first_fracture = rs.watch.first.clone();
-    let max_damage = (0..scene.len()).filter(|&i| !state.failed[i]).map(|i| state.d[i]).fold(0.0, f64::max);
-    let mut header = SeriesRow::header(&scene);
-    let mut ring_summary = None;
-    if is_ring {
-        let probes = probe_bins(&scene, &bins, &profile, &neck_bins, first_fracture.as_ref().map(|f| f.1[0]), cfg.analysis.probe_near_distance);
-        header.extend(["probe_neck_ep", "probe_near_ep", "probe_opposite_ep"]);
-        for (r, (_, ep)) in rs.rows.iter_mut().zip(&rs.ep_rows) {
-            r.extend(probes.iter().map(|&b| ep[b]));
-        }
-        write_ep_bins(&opts.out, &bins, &rs.ep_rows).map_err(io)?;
-        let loading = engine.loading();
-        ring_summary = Some(RingSummary {
-            radial_velocity_40us_m_s: rs.measured.map(|m| m.radial_velocity),
-            mean_temperature_40us_K: rs.measured.map(|m| m.temperature),
-            peak_I1_A: loading.first().map_or(0.0, |l| l.peak_i1),
-            peak_I2_A: loading.first().map_or(0.0, |l| l.peak_i2),
-            max_temperature_K: rs.max_temperature,
-            probe_angles_rad: probes.map(|b| bins.centre[b]),
-        });
-    }
-    if is_ring {
-        series.replace(&header, &rs.rows).map_err(io)?;
-    } else {
-        series.finish().map_err(io)?;
-    }
-    let damage_grid = crate::output::figures::DamageGrid::of(&scene, &state);
-    drop(state);
-    recorder.finish().map_err(io)?;
-    rs.failure_log.write(&opts.out).map_err(io)?;
-    let summary = Summary {
-        case: cfg.case.clone(),
-        engine: engine.name().to_string(),
+    let ending = finish::Ending {
+        engine: engine.name(),
         adapter: engine.adapter(),
-        particles: scene.len(),
-        pairs: scene.pairs.len(),
-        steps,
-        dt_s: rs.dt,
-        end_time_s: time,
-        wall_s: wall,
-        particle_steps_per_s: scene.len() as f64 * steps as f64 / wall.max(1e-9),
-        energy_residual: rs.ledger.max_residual,
-        status: status.to_string(),
-        message,
-        diverged_step: diverged.as_ref().map(|d| d.step),
-        diverged_particle: diverged.as_ref().map(|d| d.particle),
-        diverged_quantity: diverged.map(|d| d.quantity),
+        loading: engine.loading(),
         kernel_fallbacks: engine.kernel_fallbacks(),
-        first_fracture_time_s: first_fracture.as_ref().map(|f| f.0),
-        first_fracture_at: first_fracture.map(|f| f.1).unwrap_or_default(),
-        first_fracture_resolution_s: rs.watch.check as f64 * rs.dt,
-        fragments: rs.fragments,
-        failed_particles: rs.failed_particles,
-        max_damage,
-        necks: neck_bins.len(),
-        neck_at: neck_bins.iter().map(|&b| bins.centre[b]).collect(),
-        ring: ring_summary,
+        status,
+        message,
+        diverged,
+        wall: wall0 + started.elapsed().as_secs_f64(),
     };
-    let json = serde_json::to_string_pretty(&summary).expect("serialisable summary");
-    write_atomic(&opts.out, "summary.json", json.as_bytes()).map_err(io)?;
-    if let Err(e) = crate::output::figures::write(&opts.out, &scene, &summary, &header, &rs.rows, damage_grid.as_ref()) {
-        eprintln!("error: figures not written: {e}");
-    }
-    Ok(summary)
+    finish::finish(cfg, &opts.out, &scene, state, rs, series, recorder, &bins, ending)
 }
 
 /// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
@@ -446,46 +399,4 @@ impl FractureWatch {
         }
         Ok(())
     }
-}
-
-/// The probe bins of a ring (SPEC §11): the first neck to fracture (the bin beside the first cut with the
-/// larger plastic strain; without a cut, the deepest neck; without a neck, the most strained bin), the bin
-/// `near` along the circumference from it, and the bin diametrically opposite.
-fn probe_bins(scene: &Scene, bins: &necks::Bins, profile: &necks::Profile, neck_bins: &[usize], first_cut: Option<f64>, near: f64) -> [usize; 3] {
-    let m = bins.count;
-    let ep = &profile.ep_mean;
-    let neck = match (first_cut, neck_bins.is_empty()) {
-        (Some(angle), _) => {
-            // The cut plane at (k + 1/2) 2pi/M lies between bins k and k + 1.
-            let k = ((angle / bins.width - 0.5).round() as usize) % m;
-            if ep[(k + 1) % m] > ep[k] { (k + 1) % m } else { k }
-        }
-        (None, false) => *neck_bins.iter().min_by(|&&a, &&b| profile.area_ratio[a].total_cmp(&profile.area_ratio[b])).unwrap(),
-        (None, true) => (0..m).max_by(|&a, &b| ep[a].total_cmp(&ep[b])).unwrap_or(0),
-    };
-    let radius = match scene.kind {
-        SceneKind::Ring { radius } => radius,
-        SceneKind::Bar { .. } => unreachable!("ring probes"),
-    };
-    let offset = ((near / (radius * bins.width)).round() as usize).max(1);
-    [neck, (neck + offset) % m, (neck + m / 2) % m]
-}
-
-/// `ep_bins.csv`: the mean effective plastic strain of every angular bin at every output row, so that any
-/// probe can be picked after the run. Columns are named by the bin's reference angle in degrees.
-fn write_ep_bins(dir: &std::path::Path, bins: &necks::Bins, rows: &[(f64, Vec<f64>)]) -> std::io::Result<()> {
-    use std::fmt::Write as _;
-    let mut text = String::from("t_s");
-    for c in &bins.centre {
-        let _ = write!(text, ",ep_{:.3}deg", c.to_degrees());
-    }
-    text.push('\n');
-    for (t, ep) in rows {
-        let _ = write!(text, "{t:e}");
-        for e in ep {
-            let _ = write!(text, ",{e:e}");
-        }
-        text.push('\n');
-    }
-    write_atomic(dir, "ep_bins.csv", text.as_bytes())
 }

@@ -2,6 +2,7 @@
 //! host from a validated config; read-only afterwards (data flows config -> scene -> engine).
 
 pub mod bar;
+pub mod batch;
 pub mod neighbours;
 pub mod ring;
 
