@@ -124,12 +124,15 @@ fn gpu_ring_batch_equals_single_runs_to_f32_round_off() {
         let ((hb, rb), (hs, rs)) = (rows(db), rows(ds));
         assert_eq!(hb, hs);
         assert_eq!(rb.len(), rs.len());
+        let mut largest = 0.0f64;
         for (c, name) in hb.iter().enumerate() {
             let scale = rs.iter().map(|r| r[c].abs()).fold(0.0, f64::max).max(1e-30);
             let diff = rb.iter().zip(&rs).map(|(x, y)| (x[c] - y[c]).abs()).fold(0.0, f64::max);
             let tol = if name == "energy_residual" { 1e-5 * scale.max(1.0) } else { 1e-4 * scale };
             assert!(diff <= tol, "seed {k}, {name}: batch differs from the single run by {diff:e} of {scale:e}");
+            largest = largest.max(diff / scale);
         }
+        println!("  seed {k}: largest relative series difference {largest:.2e}");
     }
     assert!(singles.iter().all(|s| s.failed_particles > 0 && s.first_fracture_time_s.is_some()));
     let _ = std::fs::remove_dir_all(&root);
