@@ -8,6 +8,7 @@ pub mod calibrate;
 pub mod compare;
 pub mod config;
 pub mod engine;
+pub mod ensemble;
 pub mod loading;
 pub mod output;
 pub mod physics;

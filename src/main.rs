@@ -17,6 +17,8 @@ struct Cli {
     command: Option<Command>,
     #[command(flatten)]
     case: CaseArgs,
+    #[command(flatten)]
+    ensemble: EnsembleArgs,
     /// Output directory [default: runs/<case>-<UTC time>]
     #[arg(long)]
     out: Option<PathBuf>,
@@ -31,11 +33,11 @@ struct Cli {
     quiet: bool,
     /// Write a checkpoint (DIR/checkpoint.bin, the latest only) every this much simulated time, e.g. "10 us";
     /// a run stopped by --steps or Ctrl-C leaves one anyway
-    #[arg(long, value_name = "TIME", allow_hyphen_values = true)]
+    #[arg(long, value_name = "TIME", allow_hyphen_values = true, conflicts_with_all = ["seeds", "cases", "sweep"])]
     checkpoint_every: Option<String>,
     /// Continue the run in DIR from its checkpoint, writing into DIR (the case is DIR/config.toml; the engine
     /// the checkpoint's unless --engine is given)
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "end_time"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["out", "end_time", "seeds", "cases", "sweep"])]
     resume: Option<PathBuf>,
 }
 
@@ -53,6 +55,22 @@ struct CaseArgs {
     /// Engine: gpu (WGSL on wgpu; falls back to cpu when no adapter) or cpu (f64 reference)
     #[arg(long, value_enum, default_value = "gpu")]
     engine: EngineArg,
+}
+
+/// Ensembles and sweeps (README "Ensembles and sweeps").
+#[derive(Args, Debug, Clone)]
+struct EnsembleArgs {
+    /// Seeds of the random initial damage (damage.seed), one run each: 1-32, 1,4,9 or 1-4,9; writes
+    /// DIR/seed-NNNN/ (every run's outputs) and DIR/ensemble.json, ensemble.csv
+    #[arg(long, value_name = "LIST")]
+    seeds: Option<String>,
+    /// Several shipped cases, comma-separated (e.g. 5kv,6kv,7kv,8kv): DIR/<case>/ each, and DIR/sweep.json,
+    /// sweep.csv, sweep.png
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["case", "config"])]
+    cases: Vec<String>,
+    /// Sweep a config key: key=v1,v2,... (each value read as --set key=value): DIR/[<case>/]<key>=<value>/
+    #[arg(long, value_name = "KEY=V1,V2,...")]
+    sweep: Option<String>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -120,6 +138,44 @@ enum Command {
         /// One label per run, comma-separated [default: the directories' names]
         #[arg(long, value_delimiter = ',')]
         labels: Vec<String>,
+    },
+
+    /// `sweep --emit-slurm FILE`: a Slurm job-array script for an ensemble or sweep (the same --case(s), --seeds,
+    /// --sweep, --out), one array task per case x swept value x block of seeds, each an ensemble run into
+    /// DIR/<group>/block-NNN/; then `merge` builds the tables
+    Sweep {
+        #[command(flatten)]
+        case: CaseArgs,
+        #[command(flatten)]
+        ensemble: EnsembleArgs,
+        /// The script to write
+        #[arg(long, value_name = "FILE", required = true)]
+        emit_slurm: PathBuf,
+        /// Output directory of the runs [default: runs/sweep-<UTC time>]
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulated end time, overriding time.end (e.g. "30 us")
+        #[arg(long, allow_hyphen_values = true)]
+        end_time: Option<String>,
+        /// Run exactly this many steps
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Seeds per array task
+        #[arg(long, value_name = "K", default_value_t = 1)]
+        seeds_per_task: usize,
+    },
+    /// ensemble.json / ensemble.csv (and with --by: per group, plus sweep.json, sweep.csv, sweep.png) from
+    /// finished run directories (searched for config.toml with summary.json), e.g. a Slurm array's pieces
+    Merge {
+        /// Directories holding run directories
+        #[arg(required = true, value_name = "DIR")]
+        dirs: Vec<PathBuf>,
+        /// Output directory
+        #[arg(long, value_name = "DIR", required = true)]
+        out: PathBuf,
+        /// Grouping keys, comma-separated: `case` (runs of several cases), a swept config key (e.g. damage.S)
+        #[arg(long, value_delimiter = ',')]
+        by: Vec<String>,
     },
 }
 
@@ -227,9 +283,34 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Some(Command::Sweep { case, ensemble, emit_slurm, out, end_time, steps, seeds_per_task }) => {
+            emit(&case, &ensemble, &emit_slurm, out, end_time, steps, seeds_per_task)
+        }
+        Some(Command::Merge { dirs, out, by }) => match ringsph::ensemble::merge(&dirs, &by, &out) {
+            Ok(o) => {
+                print!("{}", ringsph::ensemble::table(&o));
+                println!("  outputs in {}", out.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => ensemble_error(e),
+        },
         None => {
             if cli.steps == Some(0) {
                 return config_error(ConfigError("--steps = 0: must be positive".into()));
+            }
+            if cli.ensemble.cases.len() + cli.ensemble.seeds.iter().len() + cli.ensemble.sweep.iter().len() > 0 {
+                let plan = match plan(&cli.case, &cli.ensemble, &cli.end_time, cli.out.clone()) {
+                    Ok(p) => p,
+                    Err(e) => return config_error(e),
+                };
+                return match ringsph::ensemble::run(&plan, cli.case.engine.into(), cli.steps, cli.quiet) {
+                    Ok(o) => {
+                        print!("{}", ringsph::ensemble::table(&o));
+                        println!("  outputs in {}", plan.out.display());
+                        if o.diverged { ExitCode::from(3) } else { ExitCode::SUCCESS }
+                    }
+                    Err(e) => ensemble_error(e),
+                };
             }
             let every = match cli.checkpoint_every.as_deref().map(|t| (t, ringsph::config::units::Dim::Time.parse(t))) {
                 None => None,
@@ -325,6 +406,68 @@ fn resume(case: &CaseArgs, dir: &std::path::Path) -> Result<(Config, checkpoint:
     };
     let ck = checkpoint::read(dir, &cfg.to_toml()).map_err(ConfigError)?;
     Ok((cfg, ck))
+}
+
+/// The plan of an ensemble or sweep (`--seeds`, `--cases`, `--sweep`), every run's case validated.
+fn plan(case: &CaseArgs, ens: &EnsembleArgs, end_time: &Option<String>, out: Option<PathBuf>) -> Result<ringsph::ensemble::Plan, ConfigError> {
+    use ringsph::ensemble::{seeds, sweep::Sweep, Plan, Spec};
+    let spec = Spec {
+        cases: ens.cases.clone(),
+        seeds: ens.seeds.as_deref().map(seeds::parse).transpose().map_err(ConfigError)?,
+        sweep: ens.sweep.as_deref().map(Sweep::parse).transpose().map_err(ConfigError)?,
+    };
+    let kind = if spec.cases.is_empty() && spec.sweep.is_none() { "ensemble" } else { "sweep" };
+    let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{kind}-{}", utc_stamp())));
+    let end: Vec<String> = end_time.iter().map(|t| format!("time.end={t}")).collect();
+    Plan::new(&spec, &out, |name, more| {
+        let extra = [end.clone(), more.to_vec()].concat();
+        match name {
+            Some(n) => Config::shipped(n, &[case.set.clone(), extra].concat()),
+            None => load(case, &extra),
+        }
+    })
+}
+
+/// `sweep --emit-slurm FILE`.
+fn emit(case: &CaseArgs, ens: &EnsembleArgs, file: &std::path::Path, out: Option<PathBuf>, end_time: Option<String>, steps: Option<u64>, per_task: usize) -> ExitCode {
+    if per_task == 0 || steps == Some(0) {
+        let what = if per_task == 0 { "--seeds-per-task 0" } else { "--steps 0" };
+        return config_error(ConfigError(format!("{what}: must be positive")));
+    }
+    let plan = match plan(case, ens, &end_time, out) {
+        Ok(p) => p,
+        Err(e) => return config_error(e),
+    };
+    let mut common: Vec<String> = Vec::new();
+    let mut add = |k: &str, v: String| common.extend([k.to_string(), v]);
+    match (&case.case, &case.config) {
+        _ if !ens.cases.is_empty() => {}
+        (Some(n), _) => add("--case", n.clone()),
+        (None, Some(p)) => add("--config", p.display().to_string()),
+        (None, None) => {}
+    }
+    case.set.iter().for_each(|s| add("--set", s.clone()));
+    add("--engine", case.engine.to_possible_value().expect("engine name").get_name().to_string());
+    end_time.into_iter().for_each(|t| add("--end-time", t));
+    steps.into_iter().for_each(|n| add("--steps", n.to_string()));
+    let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+    match ringsph::ensemble::slurm::emit(&plan, &common, per_task, file, &command) {
+        Ok((tasks, merge)) => {
+            println!("wrote {}: {tasks} array tasks into {}\n  submit: sbatch {}\n  then:   {merge}", file.display(), plan.out.display(), file.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => ensemble_error(e),
+    }
+}
+
+fn ensemble_error(e: ringsph::ensemble::Error) -> ExitCode {
+    match e {
+        ringsph::ensemble::Error::Refused(m) => config_error(ConfigError(m)),
+        ringsph::ensemble::Error::Io(m) => {
+            eprintln!("error: {m}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn config_error(e: ConfigError) -> ExitCode {

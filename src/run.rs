@@ -372,6 +372,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     rs.failure_log.write(&opts.out).map_err(io)?;
     let summary = Summary {
         case: cfg.case.clone(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
         engine: engine.name().to_string(),
         adapter: engine.adapter(),
         particles: scene.len(),

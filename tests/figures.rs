@@ -137,6 +137,7 @@ fn a_ring_run_writes_ring_png_and_the_damage_map() {
 fn summary(first: Option<(f64, Vec<f64>)>, necks: Vec<f64>) -> Summary {
     Summary {
         case: "hand-made".into(),
+        version: String::new(),
         engine: "none".into(),
         adapter: String::new(),
         particles: 0,

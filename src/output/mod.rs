@@ -31,6 +31,8 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> std::io::Result<()>
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
     pub case: String,
+    /// The crate version that wrote it (`merge` refuses runs of different versions).
+    pub version: String,
     pub engine: String,
     pub adapter: String,
     pub particles: usize,

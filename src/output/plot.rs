@@ -25,6 +25,8 @@ pub enum Mark {
     Dashed,
     Points,
     LinePoints,
+    /// Points with vertical error bars (`Curve::y_err`, one half-length per point).
+    ErrorBars,
 }
 
 /// One curve of a panel.
@@ -35,6 +37,8 @@ pub struct Curve {
     pub mark: Mark,
     /// Index into the palette (curves of one colour belong together, e.g. one resolution).
     pub colour: usize,
+    /// `Mark::ErrorBars`: each point's error bar reaches `y - e` to `y + e` (empty for other marks).
+    pub y_err: Vec<f64>,
 }
 
 /// One set of axes.
@@ -54,7 +58,14 @@ impl Panel {
     }
 
     pub fn curve(mut self, label: &str, points: Vec<(f64, f64)>, mark: Mark, colour: usize) -> Self {
-        self.curves.push(Curve { label: label.into(), points, mark, colour });
+        self.curves.push(Curve { label: label.into(), points, mark, colour, y_err: Vec::new() });
+        self
+    }
+
+    /// Points with vertical error bars of half-length `y_err` (one per point).
+    pub fn error_bars(mut self, label: &str, points: Vec<(f64, f64)>, y_err: Vec<f64>, colour: usize) -> Self {
+        assert_eq!(points.len(), y_err.len(), "one error per point");
+        self.curves.push(Curve { label: label.into(), points, mark: Mark::ErrorBars, colour, y_err });
         self
     }
 }
@@ -123,7 +134,7 @@ pub(crate) fn tick(v: f64) -> String {
 
 fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(), Box<dyn std::error::Error>> {
     let xs = range(p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0)), p.log_x);
-    let ys = range(p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.1)), p.log_y);
+    let ys = range(p.curves.iter().flat_map(|c| c.points.iter().enumerate().flat_map(|(i, q)| { let e = c.y_err.get(i).copied().unwrap_or(0.0); [q.1 - e, q.1 + e] })), p.log_y);
     let mut builder = ChartBuilder::on(area);
     builder.caption(&p.title, ("sans-serif", 18)).margin(12).x_label_area_size(40).y_label_area_size(64);
     // One generic body over the four axis kinds.
@@ -158,6 +169,15 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &Panel) -> Result<(),
                     }
                     Mark::Points => {
                         let s = colour.filled();
+                        chart
+                            .draw_series(pts.iter().map(|&q| Circle::new(q, 4, s)))?
+                            .label(&c.label)
+                            .legend(move |(x, y)| Circle::new((x + 9, y), 4, s));
+                    }
+                    Mark::ErrorBars => {
+                        let s = colour.filled();
+                        let bars = c.points.iter().zip(&c.y_err).filter(|(q, e)| q.0.is_finite() && q.1.is_finite() && e.is_finite());
+                        chart.draw_series(bars.map(|(&(x, y), &e)| ErrorBar::new_vertical(x, y - e, y, y + e, colour.stroke_width(2), 8)))?;
                         chart
                             .draw_series(pts.iter().map(|&q| Circle::new(q, 4, s)))?
                             .label(&c.label)
