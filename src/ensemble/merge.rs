@@ -171,19 +171,21 @@ pub fn group(mut members: Vec<Member>, by: &[String]) -> Result<Vec<Group>, Erro
                 return refuse(format!("--by {k}: no such key in {}", m.dir.join("config.toml").display()));
             }
         }
-        let case = m.config.get("case").map(|c| c.to_string()).unwrap_or_default();
+        let case = m.config.get("case").and_then(|c| c.as_str()).unwrap_or_default().to_string();
         let b = base(m);
         let same = bases.iter().find(|(c, _, _)| !by_case || *c == case);
         if let Some((c, b0, dir0)) = same {
             if let Some((key, x, y)) = first_difference(&b, b0, "") {
+                let dir0 = dir0.display();
+                if key == "case" {
+                    return refuse(format!("runs of different cases: {case} in {d} and {c} in {dir0} (a sweep over cases: merge --by case)"));
+                }
                 let shown = |v: Option<toml::Value>| v.map_or("absent".to_string(), |v| v.to_string());
-                let what = if key == "case" { format!("runs of different cases ({case} and {c})") } else { format!("runs that differ in {key}") };
                 let allowed = if by.is_empty() { "damage.seed".to_string() } else { format!("damage.seed and {}", by.join(", ")) };
                 return refuse(format!(
-                    "{what}: {} in {d} and {} in {}; only {allowed} may differ (a sweep: merge --by case,KEY)",
+                    "runs that differ in {key}: {} in {d} and {} in {dir0}; only {allowed} may differ (a sweep of it: merge --by {key})",
                     shown(x),
-                    shown(y),
-                    dir0.display()
+                    shown(y)
                 ));
             }
         } else {
