@@ -51,7 +51,7 @@ fn main() -> Result<(), String> {
     let root = std::env::temp_dir().join(format!("ringsph-bench-batch-{}", std::process::id()));
     let outs: Vec<PathBuf> = (1..=seeds).map(|s| root.join(format!("batch-{s}"))).collect();
     let (t, c) = (Instant::now(), cpu_seconds());
-    let batched = run_batch(&cfgs, &outs, &BatchOptions { engine, quiet: true })?;
+    let batched = run_batch(&cfgs, &outs, &BatchOptions { engine, quiet: true, steps: None })?;
     let batch_wall = t.elapsed().as_secs_f64();
     let batch_cpu = c.zip(cpu_seconds()).map(|(a, b)| b - a);
     let (t, c) = (Instant::now(), cpu_seconds());

@@ -63,7 +63,7 @@ fn batch_and_singles(cfgs: &[Config], engine: EngineKind, root: &Path) -> (Vec<S
     let dirs: Vec<(PathBuf, PathBuf)> = (0..cfgs.len()).map(|k| (root.join(format!("batch-{k}")), root.join(format!("single-{k}")))).collect();
     let outs: Vec<PathBuf> = dirs.iter().map(|d| d.0.clone()).collect();
     let t = std::time::Instant::now();
-    let batched = run_batch(cfgs, &outs, &BatchOptions { engine, quiet: true }).unwrap();
+    let batched = run_batch(cfgs, &outs, &BatchOptions { engine, quiet: true, steps: None }).unwrap();
     println!("batch of {}: {:.2} s", cfgs.len(), t.elapsed().as_secs_f64());
     let t = std::time::Instant::now();
     let singles = cfgs
@@ -143,7 +143,7 @@ fn configs_that_cannot_share_a_scene_are_refused() {
     let root = common::scratch("batch-refused");
     let mut cfgs = configs("5kv", &RING, &[1, 2]);
     let outs = vec![root.join("a"), root.join("b")];
-    let opts = BatchOptions { engine: EngineKind::Cpu, quiet: true };
+    let opts = BatchOptions { engine: EngineKind::Cpu, quiet: true, steps: None };
     let refused = |cfgs: &[Config], outs: &[PathBuf]| run_batch(cfgs, outs, &opts).unwrap_err();
     assert!(refused(&cfgs, &outs[..1]).contains("2 configs but 1 output directories"));
     assert!(refused(&[], &[]).contains("no configs"));

@@ -27,6 +27,8 @@ use crate::scene::{Scene, SceneKind};
 pub struct BatchOptions {
     pub engine: EngineKind,
     pub quiet: bool,
+    /// Run exactly this many steps instead of up to the end time (as `RunOptions::steps`).
+    pub steps: Option<u64>,
 }
 
 /// Where one realisation sits in the batched scene: its particles, pairs and bodies.
@@ -154,20 +156,23 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
 
     let is_ring = matches!(batched.kind, SceneKind::Ring { .. });
     let (chunk, end_time) = (members[0].rs.chunk, first.end_time);
-    let steps_left = |time: f64| ((end_time - time) / dt - 1e-9).ceil().max(0.0) as u64;
+    let steps_left = |done: u64, time: f64| match opts.steps {
+        Some(total) => total.saturating_sub(done),
+        None => ((end_time - time) / dt - 1e-9).ceil().max(0.0) as u64,
+    };
     let tick = |members: &[Member], done: u64, st: &State| Tick {
         time: st.time,
         done,
         failed: members.iter().map(|m| m.rs.failed_particles).sum(),
         fragments: members.iter().map(|m| m.rs.fragments).sum(),
     };
-    let mut progress = Progress::start(opts.quiet, batched.len(), None, end_time, &tick(&members, 0, &state));
+    let mut progress = Progress::start(opts.quiet, batched.len(), opts.steps, end_time, &tick(&members, 0, &state));
     let flag = interrupted();
     let (mut done, mut next_row) = (0u64, chunk);
     let mut status = "completed";
     let mut message = None;
     while members.iter().any(|m| m.ended.is_none()) {
-        let left = steps_left(state.time);
+        let left = steps_left(done, state.time);
         if left == 0 {
             break;
         }
@@ -186,7 +191,7 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
         done += n;
         drop(std::mem::take(&mut state));
         state = engine.observe();
-        let end = steps_left(state.time) == 0;
+        let end = steps_left(done, state.time) == 0;
         let at_row = done == next_row;
         if at_row {
             next_row = done + chunk;

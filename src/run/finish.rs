@@ -81,6 +81,7 @@ pub(crate) fn finish(cfg: &Config, out: &Path, scene: &Scene, state: State, mut 
     rs.failure_log.write(out).map_err(io)?;
     let summary = Summary {
         case: cfg.case.clone(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
         engine: engine.to_string(),
         adapter,
         particles: scene.len(),
