@@ -7,11 +7,12 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 mod pairs;
+mod schedule;
 mod stabilisation;
 
 use super::{Engine, Pass, State, STEP_PASSES};
-use pairs::{PairKernels, Rows, Topology};
-use stabilisation::Stabilisation;
+use pairs::PairKernels;
+use schedule::HalfPairs;
 pub use pairs::PAIR_CACHE_BYTES;
 use crate::loading::{body_means, BodyLoad, BodyLoading};
 use crate::physics::fracture::{pairs_to_remove, touched_particles};
@@ -25,6 +26,8 @@ pub struct CpuEngine {
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
     spline: Spline,
+    /// Each reference pair once, with the parallel schedule of the neighbour loops.
+    half: HalfPairs,
     cache: Option<PairKernels>,
     step: u64,
     time: f64,
@@ -44,6 +47,8 @@ pub struct CpuEngine {
     wbody: Vec<f64>,
     wstab: Vec<f64>,
     active: Vec<u32>,
+    /// `active` per half pair (`HalfPairs::activity`).
+    half_active: Vec<u8>,
     kernel: Vec<KernelCorrection>,
     /// Particles failed by the last stress pass, for the fracture pass.
     newly_failed: Vec<u32>,
@@ -52,8 +57,12 @@ pub struct CpuEngine {
     /// Per body: the loading state, and what the loading pass of this step gave the force pass.
     loading: Vec<BodyLoading>,
     body_load: Vec<BodyLoad>,
-    /// Scratch of the force pass: per particle `[a, f_stab, b]`.
-    forces: Vec<[Vector3<f64>; 3]>,
+    /// Scratch of the neighbour loops, kept across steps: per particle the deformation pass's sums (of `u`
+    /// and `v`), the force pass's internal and stabilisation forces and `F - I`, the XSPH sum.
+    deformation_sums: Vec<[GradientSums; 2]>,
+    forces: Vec<[Vector3<f64>; 2]>,
+    h_scratch: Vec<Matrix3<f64>>,
+    xsph_sums: Vec<Vector3<f64>>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -76,13 +85,14 @@ fn sym_out(m: &Matrix3<f64>) -> [f64; 6] {
     [m[(0, 0)], m[(1, 1)], m[(2, 2)], m[(0, 1)], m[(1, 2)], m[(0, 2)]]
 }
 
-
 /// The topology of an engine, borrowing only the fields it names (so passes may write the others).
 macro_rules! topology {
     ($e:expr) => {
-        Topology { scene: &$e.scene, active: &$e.active, spline: $e.spline, cache: &$e.cache }
+        $crate::engine::cpu::pairs::Topology { scene: &$e.scene, half: &$e.half, active: &$e.active, half_active: &$e.half_active, spline: $e.spline, cache: &$e.cache }
     };
 }
+
+mod passes;
 
 /// Minimum particles per rayon task (keeps scheduling overhead small against ~50-80 pairs each).
 const CHUNK: usize = 256;
@@ -91,8 +101,10 @@ impl CpuEngine {
     pub fn new(scene: Arc<Scene>) -> Self {
         let youngs = scene.materials.iter().map(|m| m.youngs_modulus()).collect();
         let spline = Spline::new(scene.numerics.h);
+        let half = HalfPairs::build(&scene);
         let mut e = CpuEngine {
-            cache: PairKernels::build(&scene, spline),
+            cache: PairKernels::build(&scene, &half, spline),
+            half,
             youngs,
             spline,
             step: 0,
@@ -111,12 +123,16 @@ impl CpuEngine {
             wbody: vec![],
             wstab: vec![],
             active: vec![],
+            half_active: vec![],
             kernel: vec![],
             newly_failed: vec![],
             failures: 0,
             loading: vec![],
             body_load: vec![BodyLoad::default(); scene.bodies.len()],
+            deformation_sums: Vec::new(),
             forces: Vec::new(),
+            h_scratch: Vec::new(),
+            xsph_sums: Vec::new(),
             scene: scene.clone(),
         };
         e.load(&State::initial(&scene));
@@ -163,6 +179,10 @@ impl CpuEngine {
         for &k in &removed {
             self.active[k >> 5] &= !(1u32 << (k & 31));
         }
+        for &k in &removed {
+            let i = sc.pairs.offsets.partition_point(|&o| o as usize <= k) - 1;
+            self.half.remove(&mut self.half_active, i, sc.pairs.neighbours[k] as usize);
+        }
         let continuous = sc.numerics.renormalisation == Renormalisation::Continuous;
         for i in touched_particles(&sc.pairs, &removed) {
             let i = i as usize;
@@ -176,17 +196,6 @@ impl CpuEngine {
             }
             (self.q_mat[i], self.q_vec[i]) = self.stress_products(i);
         }
-    }
-
-    /// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` over the active pairs with the current kernel (SPEC §2).
-    fn displacement_gradient(&self, i: usize) -> Matrix3<f64> {
-        let topo = topology!(self);
-        let mut rows = Rows::default();
-        let mut su = GradientSums::default();
-        for (j, w, gw) in topo.pairs(i, &mut rows) {
-            su.add(self.u[j] - self.u[i], self.scene.volume[j], w, gw);
-        }
-        su.gradient(&self.kernel[i])
     }
 
     /// Loading pass (SPEC §8), scenes with currents only: each body's mass-weighted mean radius, radial
@@ -205,25 +214,6 @@ impl CpuEngine {
             self.mp[body.range.clone()].par_iter_mut().with_min_len(CHUNK).for_each(|m| m.temp += load.joule_dtemp);
             self.body_load[b] = load;
         }
-    }
-
-    /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
-    fn deformation_pass(&mut self) {
-        let topo = topology!(self);
-        let (u, v, kernel, mp, vol, f_off) = (&self.u, &self.v, &self.kernel, &self.mp, &self.scene.volume, &self.f_off);
-        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each_init(Rows::default, |rows, (i, (f, fdot))| {
-            if mp[i].failed {
-                return;
-            }
-            let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
-            let (ui, vi) = (u[i], v[i]);
-            for (j, w, gw) in topo.pairs(i, rows) {
-                su.add(u[j] - ui, vol[j], w, gw);
-                sv.add(v[j] - vi, vol[j], w, gw);
-            }
-            *f = Matrix3::identity() + su.gradient(&kernel[i]) + f_off[i];
-            *fdot = sv.gradient(&kernel[i]);
-        });
     }
 
     /// Stress pass (SPEC §5, §6, §3): the material update, then `Q = P L`, `q = P c` for the force pass.
@@ -261,97 +251,6 @@ impl CpuEngine {
         newly.sort_unstable();
         self.failures += newly.len() as u64;
         self.newly_failed.extend(newly);
-    }
-
-    /// Force pass (SPEC §3, §4, §12): `a^n` (internal, stabilisation and body forces), then `v^{n+1/2}`,
-    /// prescribed velocities, and the work of the body force, the stabilisation forces and the prescribed
-    /// velocities. The velocity update follows the force loop (the viscosity reads neighbours' `v^{n-1/2}`).
-    fn force_pass(&mut self) {
-        let topo = topology!(self);
-        let sc = &*self.scene;
-        let dt = self.dt;
-        let (q_mat, q_vec, u, v, f) = (&self.q_mat, &self.q_vec, &self.u, &self.v, &self.f);
-        let stab = Stabilisation::of(sc, &self.youngs);
-        let loaded = sc.loading.is_some();
-        let body_load = &self.body_load;
-        // Per particle: a^n, the stabilisation force (for its work) and the body force per unit mass, into a
-        // buffer kept across steps.
-        let mut forces = std::mem::take(&mut self.forces);
-        forces.resize(sc.len(), [Vector3::zeros(); 3]);
-        forces
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(CHUNK)
-            .for_each_init(Rows::default, |rows, (i, out)| {
-                let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
-                let (qmi, qvi) = (q_mat[i], q_vec[i]);
-                for (j, w, gw) in topo.pairs(i, rows) {
-                    force += ((qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * w) * sc.volume[j];
-                    if stab.on {
-                        fstab += stab.pair(sc, &topo, u, v, f, i, j, w, gw);
-                    }
-                }
-                let body = if loaded { body_force(sc, body_load, i, &u[i]) } else { Vector3::zeros() };
-                *out = [(force + fstab) * (sc.volume[i] / sc.mass[i]) + body, fstab * sc.volume[i], body];
-            });
-        self.acc
-            .par_iter_mut()
-            .zip(self.v.par_iter_mut())
-            .zip(self.wext.par_iter_mut())
-            .zip(self.wbody.par_iter_mut())
-            .zip(self.wstab.par_iter_mut())
-            .enumerate()
-            .with_min_len(CHUNK)
-            .for_each(|(i, ((((acc, v), wext), wbody), wstab))| {
-                let [a, fstab, body] = forces[i];
-                *acc = a;
-                let v_pred = *v + a * dt;
-                if loaded {
-                    *wbody += sc.mass[i] * dt * body.dot(&((*v + v_pred) * 0.5));
-                }
-                let v_new = match sc.prescribed[i] {
-                    Some(vb) => {
-                        let vb = v3(&vb);
-                        *wext += sc.mass[i] * (vb - v_pred).dot(&((*v + vb) * 0.5));
-                        vb
-                    }
-                    None => v_pred,
-                };
-                if stab.on {
-                    *wstab += dt * fstab.dot(&((*v + v_new) * 0.5));
-                }
-                *v = v_new;
-            });
-        self.forces = forces;
-    }
-
-    /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
-    fn position_pass(&mut self) {
-        let topo = topology!(self);
-        let sc = &*self.scene;
-        let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
-        let (v, f, mp, kernel) = (&self.v, &self.f, &self.mp, &self.kernel);
-        let rho: Vec<f64> = if eps > 0.0 {
-            (0..sc.len())
-                .into_par_iter()
-                .with_min_len(CHUNK)
-                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(f[i] - Matrix3::identity()))))
-                .collect()
-        } else {
-            Vec::new()
-        };
-        self.u.par_iter_mut().enumerate().with_min_len(CHUNK).for_each_init(Rows::default, |rows, (i, u)| {
-            let mut vhat = v[i];
-            if eps > 0.0 && sc.prescribed[i].is_none() && !mp[i].failed {
-                let mut sum = Vector3::zeros();
-                let (vi, rhoi) = (v[i], rho[i]);
-                for (j, w, _) in topo.pairs(i, rows) {
-                    sum += (v[j] - vi) * (sc.mass[j] / (0.5 * (rhoi + rho[j])) * w);
-                }
-                vhat += sum * (eps * kernel[i].inv_s);
-            }
-            *u += vhat * dt;
-        });
     }
 }
 
@@ -407,6 +306,7 @@ impl Engine for CpuEngine {
         self.loading = st.loading.clone();
         self.failures = st.failed.iter().filter(|&&f| f).count() as u64;
         self.active = st.active.clone();
+        self.half_active = self.half.activity(&sc, |k| st.pair_active(k));
         if st.kernel.is_empty() {
             self.kernel_pass();
         } else {

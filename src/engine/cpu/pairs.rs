@@ -1,24 +1,29 @@
-//! How the cpu engine visits a particle's active pairs: the reference topology, the pair kernels cached
-//! once (total Lagrangian), and the row-wise on-the-fly kernel where they do not fit.
+//! How the cpu engine visits the active pairs: half pairs (each pair once, for both particles) with the
+//! pair kernels cached once (total Lagrangian), or evaluated on the fly row by row where they do not fit.
 
 use nalgebra::Vector3;
 
+use super::schedule::{HalfPairs, TO_I, TO_J};
 use super::v3;
 use crate::physics::kernel::Spline;
 use crate::scene::Scene;
 
-/// The reference data every neighbour loop reads: positions, pairs, their activity, the spline, and the
-/// kernel values per pair where they were cached.
+/// The reference data every neighbour loop reads: positions, half pairs, their activity, the spline, and
+/// the kernel values per half pair where they were cached.
 pub(super) struct Topology<'a> {
     pub(super) scene: &'a Scene,
+    pub(super) half: &'a HalfPairs,
     pub(super) active: &'a [u32],
+    /// Per half pair: [`TO_I`], [`TO_J`] from `active`.
+    pub(super) half_active: &'a [u8],
     pub(super) spline: Spline,
     pub(super) cache: &'a Option<PairKernels>,
 }
 
-/// `Wt_ij` and `gradWt_ij` of every CSR pair. They depend on reference positions only (total Lagrangian),
-/// so they are computed once; kept only while they fit [`PAIR_CACHE_BYTES`] (the 366k bar's 26M pairs
-/// would need 0.8 GB: there the kernel is evaluated on the fly, with the same function).
+/// `Wt_ij` and `gradWt_ij` (for `X_i - X_j`) of every half pair `(i, j > i)`; the pair `(j, i)` has the
+/// same value and the gradient negated, exactly. They depend on reference positions only (total
+/// Lagrangian), so they are computed once; kept only while they fit [`PAIR_CACHE_BYTES`] (the 366k bar's
+/// 13M half pairs would need 0.42 GB: there the kernel is evaluated on the fly, with the same function).
 pub(super) struct PairKernels {
     w: Vec<f64>,
     g: Vec<Vector3<f64>>,
@@ -32,7 +37,7 @@ impl super::CpuEngine {
     /// `bytes` instead of [`PAIR_CACHE_BYTES`] (0: always on the fly, as the largest scenes run).
     pub fn with_pair_cache_bytes(scene: std::sync::Arc<Scene>, bytes: usize) -> Self {
         let mut e = Self::new(scene);
-        e.cache = PairKernels::build_within(&e.scene, e.spline, bytes);
+        e.cache = PairKernels::build_within(&e.scene, &e.half, e.spline, bytes);
         e
     }
 
@@ -43,13 +48,12 @@ impl super::CpuEngine {
 }
 
 impl PairKernels {
-    pub(super) fn build(scene: &Scene, spline: Spline) -> Option<Self> {
-        Self::build_within(scene, spline, PAIR_CACHE_BYTES)
+    pub(super) fn build(scene: &Scene, half: &HalfPairs, spline: Spline) -> Option<Self> {
+        Self::build_within(scene, half, spline, PAIR_CACHE_BYTES)
     }
 
-    fn build_within(scene: &Scene, spline: Spline, bytes: usize) -> Option<Self> {
-        let x0 = |i: usize| v3(&scene.x0[i]);
-        let n = scene.pairs.len();
+    fn build_within(scene: &Scene, half: &HalfPairs, spline: Spline, bytes: usize) -> Option<Self> {
+        let n = half.len();
         if n * (8 + 24) > bytes {
             return None;
         }
@@ -57,13 +61,24 @@ impl PairKernels {
         let mut g = vec![Vector3::zeros(); n];
         let mut d = Vec::new();
         for i in 0..scene.len() {
-            let r = scene.pairs.range(i);
+            let r = half.range(i);
             d.clear();
-            d.extend(scene.pairs.neighbours[r.clone()].iter().map(|&j| x0(i) - x0(j as usize)));
+            d.extend(half.j[r.clone()].iter().map(|&j| v3(&scene.x0[i]) - v3(&scene.x0[j as usize])));
             spline.rows(&d, &mut w[r.clone()], &mut g[r]);
         }
         Some(PairKernels { w, g })
     }
+}
+
+/// One half pair `(i, j > i)` as the loops see it: whether its term goes to `i` and to `j` (the activity
+/// of `(i, j)` and `(j, i)`), `Wt_ij` and `gradWt_ij`.
+#[derive(Clone, Copy)]
+pub(super) struct HalfPair {
+    pub(super) j: usize,
+    pub(super) to_i: bool,
+    pub(super) to_j: bool,
+    pub(super) w: f64,
+    pub(super) g: Vector3<f64>,
 }
 
 impl Topology<'_> {
@@ -73,73 +88,96 @@ impl Topology<'_> {
         v3(&self.scene.x0[i])
     }
 
-    /// The active neighbours `j` of `i` with `(j, Wt_ij, gradWt_ij)`. `rows` is scratch space for the
+    #[inline(always)]
+    fn is_active(&self, k: usize) -> bool {
+        self.active[k >> 5] >> (k & 31) & 1 == 1
+    }
+
+    /// The half pairs of `i` with an active end, with their kernels. `rows` is scratch space for the
     /// on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise). An iterator, not a
     /// callback, so that each pass's loop body and accumulators stay in one function (and in registers).
     #[inline(always)]
-    pub(super) fn pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> PairIter<'s> {
-        let nb = &self.scene.pairs.neighbours;
-        let range = self.scene.pairs.range(i);
-        if let Some(c) = self.cache {
-            return PairIter::Cached { k: range.start, end: range.end, active: self.active, nb, c };
-        }
-        rows.j.clear();
-        rows.d.clear();
-        let xi = self.x(i);
-        for k in range {
-            if self.active[k >> 5] >> (k & 31) & 1 == 1 {
-                rows.j.push(nb[k]);
-                rows.d.push(xi - self.x(nb[k] as usize));
+    pub(super) fn half_pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> HalfIter<'s> {
+        let range = self.half.range(i);
+        let fly = self.cache.is_none();
+        if fly {
+            rows.k.clear();
+            rows.d.clear();
+            let xi = self.x(i);
+            for k in range.clone() {
+                if self.half_active[k] != 0 {
+                    rows.k.push(k as u32);
+                    rows.d.push(xi - self.x(self.half.j[k] as usize));
+                }
             }
+            let n = rows.k.len();
+            rows.w.resize(n, 0.0);
+            rows.g.resize(n, Vector3::zeros());
+            self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
         }
-        let n = rows.j.len();
-        rows.w.resize(n, 0.0);
-        rows.g.resize(n, Vector3::zeros());
-        self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
-        PairIter::Rows { rows, k: 0 }
+        HalfIter { topo: self, k: range.start, end: range.end, fly, rows, r: 0 }
     }
-}
-
-pub(super) enum PairIter<'a> {
-    Cached { k: usize, end: usize, active: &'a [u32], nb: &'a [u32], c: &'a PairKernels },
-    Rows { rows: &'a Rows, k: usize },
-}
-
-impl Iterator for PairIter<'_> {
-    type Item = (usize, f64, Vector3<f64>);
 
     #[inline(always)]
-    fn next(&mut self) -> Option<Self::Item> {
-        match self {
-            PairIter::Cached { k, end, active, nb, c } => {
-                while *k < *end {
-                    let kk = *k;
-                    *k += 1;
-                    if active[kk >> 5] >> (kk & 31) & 1 == 1 {
-                        return Some((nb[kk] as usize, c.w[kk], c.g[kk]));
-                    }
-                }
-                None
-            }
-            PairIter::Rows { rows, k } => {
-                let kk = *k;
-                if kk >= rows.j.len() {
-                    return None;
-                }
-                *k += 1;
-                Some((rows.j[kk] as usize, rows.w[kk], rows.g[kk]))
-            }
-        }
+    fn pair(&self, k: usize, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
+        let a = self.half_active[k];
+        (a != 0).then_some(HalfPair { j: self.half.j[k] as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
+    }
+
+    /// The active neighbours `j` of `i` (its full row) with `(j, Wt_ij, gradWt_ij)`, evaluated on the fly
+    /// on both paths (the fracture pass needs a few particles' rows only).
+    pub(super) fn full_row(&self, i: usize) -> Vec<(usize, f64, Vector3<f64>)> {
+        let pairs = &self.scene.pairs;
+        let js: Vec<usize> = pairs.range(i).filter(|&k| self.is_active(k)).map(|k| pairs.neighbours[k] as usize).collect();
+        let d: Vec<Vector3<f64>> = js.iter().map(|&j| self.x(i) - self.x(j)).collect();
+        let (mut w, mut g) = (vec![0.0; d.len()], vec![Vector3::zeros(); d.len()]);
+        self.spline.rows(&d, &mut w, &mut g);
+        js.into_iter().zip(w).zip(g).map(|((j, w), g)| (j, w, g)).collect()
     }
 }
 
-/// One particle's active neighbours with their kernel values, reused across particles by each rayon task
-/// (evaluating a whole row at once lets the kernel arithmetic vectorise).
+/// The iterator of [`Topology::half_pairs`]: over the cache's half pairs, or over the row evaluated on the fly.
+pub(super) struct HalfIter<'a> {
+    topo: &'a Topology<'a>,
+    k: usize,
+    end: usize,
+    fly: bool,
+    rows: &'a Rows,
+    r: usize,
+}
+
+impl Iterator for HalfIter<'_> {
+    type Item = HalfPair;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<HalfPair> {
+        if self.fly {
+            while self.r < self.rows.k.len() {
+                let r = self.r;
+                self.r += 1;
+                if let Some(p) = self.topo.pair(self.rows.k[r] as usize, self.rows.w[r], self.rows.g[r]) {
+                    return Some(p);
+                }
+            }
+        } else if let Some(c) = self.topo.cache {
+            while self.k < self.end {
+                let k = self.k;
+                self.k += 1;
+                if let Some(p) = self.topo.pair(k, c.w[k], c.g[k]) {
+                    return Some(p);
+                }
+            }
+        }
+        None
+    }
+}
+
+/// One particle's half pairs with their kernel values, reused across particles by each block (evaluating
+/// a whole row at once lets the kernel arithmetic vectorise).
 #[derive(Default)]
 pub(super) struct Rows {
-    j: Vec<u32>,
+    k: Vec<u32>,
     d: Vec<Vector3<f64>>,
     w: Vec<f64>,
     g: Vec<Vector3<f64>>,
 }
-

@@ -29,7 +29,8 @@ impl<'a> Stabilisation<'a> {
         }
     }
 
-    /// The hourglass and viscosity force on `i` from the pair `(i, j)` before the `V_i` factor. Failed
+    /// The hourglass and viscosity force on `i` from the pair `(i, j)` per unit `V_i V_j` (the force on `i`
+    /// is this times `V_i V_j`; on `j`, its negative times `V_i V_j`: both terms are antisymmetric). Failed
     /// particles have no pairs, so none of them enters.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -39,7 +40,7 @@ impl<'a> Stabilisation<'a> {
         topo: &Topology,
         u: &[Vector3<f64>],
         v: &[Vector3<f64>],
-        f: &[Matrix3<f64>],
+        h: &[Matrix3<f64>],
         i: usize,
         j: usize,
         w: f64,
@@ -50,16 +51,15 @@ impl<'a> Stabilisation<'a> {
         let du = u[j] - u[i];
         let mut out = Vector3::zeros();
         if self.hourglass > 0.0 {
-            let hsum = f[i] + f[j] - Matrix3::identity() * 2.0;
             let e = 0.5 * (self.youngs[mi] + self.youngs[mj]);
-            out += hourglass_pair(xij0, du, &hsum, sc.volume[j], w, e, self.hourglass);
+            out += hourglass_pair(xij0, du, &(h[i] + h[j]), 1.0, w, e, self.hourglass);
         }
         let [a, b] = self.viscosity;
         if a > 0.0 || b > 0.0 {
             let rho0 = 0.5 * (sc.materials[mi].density + sc.materials[mj].density);
             let c = 0.5 * (self.wave_speed[mi] + self.wave_speed[mj]);
             // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
-            out += viscosity_pair(-(xij0 + du), v[i] - v[j], -gw.norm(), sc.volume[j], rho0, c, sc.numerics.h, a, b);
+            out += viscosity_pair(-(xij0 + du), v[i] - v[j], -gw.norm(), 1.0, rho0, c, sc.numerics.h, a, b);
         }
         out
     }

@@ -1,0 +1,247 @@
+//! The neighbour loops of the cpu engine (SPEC §2, §3, §4, §12) on half pairs: each pair's term is formed
+//! once and added to both particles on the coloured block schedule (`schedule.rs`), then each particle's
+//! sums are finished in a parallel map. Per particle the terms are added in a fixed order, so results do
+//! not depend on the number of threads.
+
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+use std::ops::Range;
+
+use super::pairs::{Rows, Topology};
+use super::schedule::Scatter;
+use super::stabilisation::Stabilisation;
+use super::{body_force, v3, CpuEngine, CHUNK};
+use crate::physics::kinematics::{det_minus_one, GradientSums};
+
+/// `GradientSums::add` of the pair `(j, i)` from the pair `(i, j)`'s `df = f_j - f_i` and `gw = gradWt_ij`:
+/// the term with both signs flipped, exactly (`vi` is the volume of the lower particle `i`).
+#[inline(always)]
+fn add_mirrored<const W: bool>(s: &mut GradientSums, df: Vector3<f64>, vi: f64, w: f64, gw: Vector3<f64>) {
+    let g = gw * vi;
+    for c in 0..3 {
+        let mut col = s.a.column_mut(c);
+        col += df * g[c];
+    }
+    if W {
+        s.b -= df * (vi * w);
+    }
+}
+
+/// The deformation sums of one block's half pairs; `W`: with the `Wt` sums (`GradientSums::b`).
+fn deformation_block<const W: bool>(
+    topo: &Topology,
+    u: &[Vector3<f64>],
+    v: &[Vector3<f64>],
+    vol: &[f64],
+    acc: &mut Scatter<[GradientSums; 2]>,
+    block: Range<usize>,
+) {
+    let mut rows = Rows::default();
+    for i in block {
+        let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
+        let (ui, vi, voli) = (u[i], v[i], vol[i]);
+        for p in topo.half_pairs(i, &mut rows) {
+            let (du, dv) = (u[p.j] - ui, v[p.j] - vi);
+            let w = if W { p.w } else { 0.0 };
+            if p.to_i {
+                add::<W>(&mut su, du, vol[p.j], w, p.g);
+                add::<W>(&mut sv, dv, vol[p.j], w, p.g);
+            }
+            if p.to_j {
+                let s = acc.at(p.j);
+                add_mirrored::<W>(&mut s[0], du, voli, w, p.g);
+                add_mirrored::<W>(&mut s[1], dv, voli, w, p.g);
+            }
+        }
+        let s = acc.at(i);
+        merge(&mut s[0], &su);
+        merge(&mut s[1], &sv);
+    }
+}
+
+/// `GradientSums::add`, with the `Wt` sum only where `W`.
+#[inline(always)]
+fn add<const W: bool>(s: &mut GradientSums, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
+    if W {
+        s.add(df, vj, w, gw);
+    } else {
+        let g = gw * vj;
+        for c in 0..3 {
+            let mut col = s.a.column_mut(c);
+            col += df * g[c];
+        }
+    }
+}
+
+fn merge(into: &mut GradientSums, s: &GradientSums) {
+    into.a += s.a;
+    into.b += s.b;
+}
+
+impl CpuEngine {
+    /// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` over the active pairs with the current kernel (SPEC §2).
+    pub(super) fn displacement_gradient(&self, i: usize) -> Matrix3<f64> {
+        let topo = topology!(self);
+        let mut su = GradientSums::default();
+        for (j, w, gw) in topo.full_row(i) {
+            su.add(self.u[j] - self.u[i], self.scene.volume[j], w, gw);
+        }
+        su.gradient(&self.kernel[i])
+    }
+
+    /// Deformation pass (SPEC §2): `F = I + sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`.
+    pub(super) fn deformation_pass(&mut self) {
+        let topo = topology!(self);
+        let (u, v, vol) = (&self.u, &self.v, &self.scene.volume);
+        let mut sums = std::mem::take(&mut self.deformation_sums);
+        sums.clear();
+        sums.resize(u.len(), [GradientSums::default(); 2]);
+        // The `Wt` sums meet only the `c` of the kernel correction, zero for every particle that the corrected
+        // kernel did not fall back from: skipped when no particle has one (their gradient term is 0 anyway).
+        let with_w = self.kernel.iter().any(|k| k.c != Vector3::zeros());
+        self.half.run(&mut sums, |acc, block| {
+            if with_w {
+                deformation_block::<true>(&topo, u, v, vol, acc, block);
+            } else {
+                deformation_block::<false>(&topo, u, v, vol, acc, block);
+            }
+        });
+        let (kernel, mp, f_off) = (&self.kernel, &self.mp, &self.f_off);
+        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, fdot))| {
+            if !mp[i].failed {
+                *f = Matrix3::identity() + sums[i][0].gradient(&kernel[i]) + f_off[i];
+                *fdot = sums[i][1].gradient(&kernel[i]);
+            }
+        });
+        self.deformation_sums = sums;
+    }
+
+    /// Force pass (SPEC §3, §4, §12): `a^n` (internal, stabilisation and body forces), then `v^{n+1/2}`,
+    /// prescribed velocities, and the work of the body force, the stabilisation forces and the prescribed
+    /// velocities. The velocity update follows the force loop (the viscosity reads neighbours' `v^{n-1/2}`).
+    pub(super) fn force_pass(&mut self) {
+        let topo = topology!(self);
+        let sc = &*self.scene;
+        let dt = self.dt;
+        let (q_mat, q_vec, u, v) = (&self.q_mat, &self.q_vec, &self.u, &self.v);
+        let stab = Stabilisation::of(sc, &self.youngs);
+        // `H = F - I` per particle for the hourglass term.
+        let mut h = std::mem::take(&mut self.h_scratch);
+        if stab.on {
+            h.clear();
+            h.par_extend(self.f.par_iter().with_min_len(CHUNK).map(|f| f - Matrix3::identity()));
+        }
+        // Per particle: the internal force and the stabilisation force, both per unit `V_i`.
+        let mut forces = std::mem::take(&mut self.forces);
+        forces.clear();
+        forces.resize(sc.len(), [Vector3::zeros(); 2]);
+        // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
+        let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
+        self.half.run(&mut forces, |acc, block| {
+            let mut rows = Rows::default();
+            for i in block {
+                let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
+                let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
+                for p in topo.half_pairs(i, &mut rows) {
+                    // Antisymmetric in the raw gradient: the term of `(j, i)` is `-t`, exactly.
+                    let t = if with_w { (qmi + q_mat[p.j]) * p.g + (qvi - q_vec[p.j]) * p.w } else { (qmi + q_mat[p.j]) * p.g };
+                    let s = if stab.on { stab.pair(sc, &topo, u, v, &h, i, p.j, p.w, p.g) } else { Vector3::zeros() };
+                    let volj = sc.volume[p.j];
+                    if p.to_i {
+                        force += t * volj;
+                        fstab += s * volj;
+                    }
+                    if p.to_j {
+                        let out = acc.at(p.j);
+                        out[0] -= t * voli;
+                        out[1] -= s * voli;
+                    }
+                }
+                let out = acc.at(i);
+                out[0] += force;
+                out[1] += fstab;
+            }
+        });
+        let loaded = sc.loading.is_some();
+        let body_load = &self.body_load;
+        self.acc
+            .par_iter_mut()
+            .zip(self.v.par_iter_mut())
+            .zip(self.wext.par_iter_mut())
+            .zip(self.wbody.par_iter_mut())
+            .zip(self.wstab.par_iter_mut())
+            .enumerate()
+            .with_min_len(CHUNK)
+            .for_each(|(i, ((((acc, v), wext), wbody), wstab))| {
+                let [force, fstab] = forces[i];
+                let body = if loaded { body_force(sc, body_load, i, &u[i]) } else { Vector3::zeros() };
+                let a = (force + fstab) * (sc.volume[i] / sc.mass[i]) + body;
+                let fstab = fstab * sc.volume[i];
+                *acc = a;
+                let v_pred = *v + a * dt;
+                if loaded {
+                    *wbody += sc.mass[i] * dt * body.dot(&((*v + v_pred) * 0.5));
+                }
+                let v_new = match sc.prescribed[i] {
+                    Some(vb) => {
+                        let vb = v3(&vb);
+                        *wext += sc.mass[i] * (vb - v_pred).dot(&((*v + vb) * 0.5));
+                        vb
+                    }
+                    None => v_pred,
+                };
+                if stab.on {
+                    *wstab += dt * fstab.dot(&((*v + v_new) * 0.5));
+                }
+                *v = v_new;
+            });
+        self.forces = forces;
+        self.h_scratch = h;
+    }
+
+    /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
+    pub(super) fn position_pass(&mut self) {
+        let sc = &*self.scene;
+        let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
+        let mut sums = std::mem::take(&mut self.xsph_sums);
+        sums.clear();
+        if eps > 0.0 {
+            let topo = topology!(self);
+            let (v, f) = (&self.v, &self.f);
+            let rho: Vec<f64> = (0..sc.len())
+                .into_par_iter()
+                .with_min_len(CHUNK)
+                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(f[i] - Matrix3::identity()))))
+                .collect();
+            sums.resize(sc.len(), Vector3::zeros());
+            self.half.run(&mut sums, |acc, block| {
+                let mut rows = Rows::default();
+                for i in block {
+                    let mut sum = Vector3::zeros();
+                    let (vi, rhoi, mi) = (v[i], rho[i], sc.mass[i]);
+                    for p in topo.half_pairs(i, &mut rows) {
+                        let dv = v[p.j] - vi;
+                        let rho_ij = 0.5 * (rhoi + rho[p.j]);
+                        if p.to_i {
+                            sum += dv * (sc.mass[p.j] / rho_ij * p.w);
+                        }
+                        if p.to_j {
+                            *acc.at(p.j) -= dv * (mi / rho_ij * p.w);
+                        }
+                    }
+                    *acc.at(i) += sum;
+                }
+            });
+        }
+        let (v, mp, kernel) = (&self.v, &self.mp, &self.kernel);
+        self.u.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, u)| {
+            let mut vhat = v[i];
+            if eps > 0.0 && sc.prescribed[i].is_none() && !mp[i].failed {
+                vhat += sums[i] * (eps * kernel[i].inv_s);
+            }
+            *u += vhat * dt;
+        });
+        self.xsph_sums = sums;
+    }
+}

@@ -1,0 +1,67 @@
+//! The cpu engine gives the same numbers, to the last bit, on 1 and 2 threads: its neighbour loops add
+//! each particle's pair terms in a fixed order (a coloured block schedule), whatever the pool.
+
+mod common;
+
+use ringsph::engine::cpu::CpuEngine;
+use ringsph::engine::{Engine, EngineKind, Pass, State};
+
+fn pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("rayon pool").install(f)
+}
+
+/// A 6 mm bar (1536 particles: several blocks per colour) pulled at 3000 m/s with a weak damage law, so
+/// that particles fail and the fracture pass prunes pairs while the loops run.
+#[test]
+fn bar_with_failures_is_bit_identical_on_one_and_two_threads() {
+    let sets = ["bar.length=\"6 mm\"", "bar.v_end=\"3000 m/s\"", "damage.S=\"0.1 MPa\"", "output.interval=\"0.02 us\""];
+    let run = |k: usize| pool(k, || common::run_case("bar-5k", &sets, EngineKind::Cpu, Some(200), &format!("threads{k}")));
+    let (one, two) = (run(1), run(2));
+    let failed = one.column("failed_particles");
+    println!("{} rows; failed particles at the end: {}", one.rows.len(), failed.last().unwrap());
+    assert!(one.rows.len() > 30, "{} rows", one.rows.len());
+    assert!(*failed.last().unwrap() > 0.0, "the run should fail particles");
+    assert!(one.column("kinetic_J").iter().any(|&k| k > 0.0));
+    assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
+    assert_eq!(one.summary.failed_particles, two.summary.failed_particles);
+}
+
+/// The engine state itself (not only the series' sums), on the scripted-failure bar with the stabilised
+/// numerics (hourglass, XSPH): pair masks, kinematics, stress and the work ledgers.
+#[test]
+fn engine_state_is_bit_identical_on_one_and_two_threads() {
+    let (scene, st, _) = common::scripted_failure_with(2, &["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""]);
+    let run = |k: usize| -> State {
+        pool(k, || {
+            let mut e = CpuEngine::new(scene.clone());
+            e.load(&st);
+            e.run_pass(Pass::Fracture);
+            e.set_dt(scene.stable_dt(25.0, 1.0));
+            e.advance(30).unwrap();
+            e.snapshot()
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert_ne!(a.active, st.active, "the fracture pass should prune pairs");
+    assert!(a.u.iter().any(|u| u != &[0.0; 3]));
+    assert_eq!(a.active, b.active);
+    assert_eq!(a.u, b.u);
+    assert_eq!(a.v, b.v);
+    assert_eq!(a.acc, b.acc);
+    assert_eq!(a.f, b.f);
+    assert_eq!(a.s, b.s);
+    assert_eq!((&a.p, &a.ep, &a.d, &a.e), (&b.p, &b.ep, &b.d, &b.e));
+    assert_eq!((&a.wext, &a.wstab), (&b.wext, &b.wstab));
+}
+
+/// A small 5 kV ring (coarse, 388 particles) on its circuit: loading pass, body force, Joule heating.
+#[test]
+fn small_ring_is_bit_identical_on_one_and_two_threads() {
+    let sets = ["ring.dx=\"0.5 mm\"", "output.interval=\"0.5 us\""];
+    let run = |k: usize| pool(k, || common::run_case("5kv", &sets, EngineKind::Cpu, Some(150), &format!("ring{k}")));
+    let (one, two) = (run(1), run(2));
+    assert!(one.rows.len() > 5, "{} rows", one.rows.len());
+    assert!(one.column("kinetic_J").iter().any(|&k| k > 0.0), "the ring should move");
+    assert_eq!(one.header, two.header);
+    assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
+}
