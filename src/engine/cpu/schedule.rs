@@ -45,14 +45,20 @@ impl HalfPairs {
             j.extend(pairs.neighbours[pairs.range(i)].iter().filter(|&&nb| nb as usize > i));
             offsets.push(j.len() as u32);
         }
+        // Blocks start afresh at every body, so that a body of a batched scene (`Scene::batch`) gets the
+        // blocks, hence colours and summation order, of its own single scene: bit-identical to its single run.
         let mut blocks = Vec::new();
-        for start in (0..n).step_by(BLOCK) {
-            let r = start..(start + BLOCK).min(n);
-            let reach = j[offsets[r.start] as usize..offsets[r.end] as usize].iter().map(|&x| x as usize + 1).max().unwrap_or(0).max(r.end);
-            blocks.push((r, reach));
+        assert!(scene.bodies.first().is_some_and(|b| b.range.start == 0) && scene.bodies.last().is_some_and(|b| b.range.end == n), "the bodies cover the particles");
+        for body in &scene.bodies {
+            for start in body.range.clone().step_by(BLOCK) {
+                let r = start..(start + BLOCK).min(body.range.end);
+                let reach = j[offsets[r.start] as usize..offsets[r.end] as usize].iter().map(|&x| x as usize + 1).max().unwrap_or(0).max(r.end);
+                blocks.push((r, reach));
+            }
         }
         // Greedy colouring in block order: intervals start at their block's start, so an earlier block
-        // overlaps this one exactly when its reach passes this start.
+        // overlaps this one exactly when its reach passes this start. No pair crosses bodies, so every colour
+        // is free at a body's first block and a body's colours are those of its single scene.
         let (mut colours, mut colour_reach): (Vec<Vec<u32>>, Vec<usize>) = (Vec::new(), Vec::new());
         for (b, (r, reach)) in blocks.iter().enumerate() {
             let c = colour_reach.iter().position(|&end| end <= r.start).unwrap_or_else(|| {
