@@ -146,9 +146,10 @@ pub struct Outcome {
     pub batch: Option<Batch>,
 }
 
-/// The gpu engine's seeds of one group: side by side in one batched scene ([`crate::run::batch::run_batch`]).
-fn run_seeds_gpu(cfgs: &[Config], outs: &[PathBuf], steps: Option<u64>) -> Result<Vec<Summary>, String> {
-    crate::run::batch::run_batch(cfgs, outs, &crate::run::batch::BatchOptions { engine: EngineKind::Gpu, quiet: true, steps })
+/// The gpu engine's seeds of one group: side by side in one batched scene ([`crate::run::batch::run_batch`];
+/// unless `quiet`, it says which engine and adapter run it, with the batch's progress).
+fn run_seeds_gpu(cfgs: &[Config], outs: &[PathBuf], steps: Option<u64>, quiet: bool) -> Result<Vec<Summary>, String> {
+    crate::run::batch::run_batch(cfgs, outs, &crate::run::batch::BatchOptions { engine: EngineKind::Gpu, quiet, steps })
 }
 
 /// Runs every seed of `plan` (cpu: side by side over rayon's threads; gpu: [`run_seeds_gpu`] per group),
@@ -190,7 +191,7 @@ pub fn run(plan: &Plan, engine: EngineKind, steps: Option<u64>, quiet: bool) -> 
             for g in &plan.groups {
                 let cfgs: Vec<Config> = g.runs.iter().map(|(_, c)| c.clone()).collect();
                 let outs: Vec<PathBuf> = g.runs.iter().map(|(s, _)| seed_dir(&g.dir, *s)).collect();
-                let summaries = run_seeds_gpu(&cfgs, &outs, steps).map_err(Error::Io)?;
+                let summaries = run_seeds_gpu(&cfgs, &outs, steps, quiet).map_err(Error::Io)?;
                 for ((seed, _), s) in g.runs.iter().zip(&summaries) {
                     line(g, *seed, s);
                 }
