@@ -7,13 +7,14 @@
 //! then the payload: postcard (serde) of the engine's name, the state and the run state. Postcard writes f64
 //! as its 8 raw bytes, so a loaded state is the saved one bit for bit.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use super::RunState;
 use crate::engine::{EngineKind, State};
-use crate::output::write_atomic;
+use crate::output::write_atomic_with;
 
 /// The checkpoint's file name in a run directory.
 pub const FILE: &str = "checkpoint.bin";
@@ -56,24 +57,55 @@ impl Checkpoint {
 
 /// FNV-1a, 64 bit (an identity check, not a cryptographic one).
 pub fn hash(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+    fnv(FNV_START, bytes)
+}
+
+const FNV_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a of `bytes` continued from `h`.
+fn fnv(h: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(h, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// A writer that keeps only the length and the FNV-1a hash of what it is given.
+struct Measure {
+    len: u64,
+    hash: u64,
+}
+
+impl std::io::Write for Measure {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.len += buf.len() as u64;
+        self.hash = fnv(self.hash, buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Writes `dir/checkpoint.bin` (atomically, replacing the previous one); returns its size in bytes.
+/// The payload is serialised twice, first for its length and hash and then into the file, so that no copy
+/// of it is held in memory (the 366k bar's is ~0.17 GB).
 pub(super) fn write(dir: &Path, config_toml: &str, engine: &str, state: &State, run: &RunState) -> std::io::Result<usize> {
-    let payload = postcard::to_stdvec(&Saved { engine, state, run }).map_err(std::io::Error::other)?;
+    let saved = Saved { engine, state, run };
+    let m = postcard::to_io(&saved, Measure { len: 0, hash: FNV_START }).map_err(std::io::Error::other)?;
     let version = env!("CARGO_PKG_VERSION").as_bytes();
-    let mut bytes = Vec::with_capacity(payload.len() + 64);
-    bytes.extend_from_slice(MAGIC);
-    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-    bytes.push(version.len() as u8);
-    bytes.extend_from_slice(version);
-    bytes.extend_from_slice(&hash(config_toml.as_bytes()).to_le_bytes());
-    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    bytes.extend_from_slice(&hash(&payload).to_le_bytes());
-    bytes.extend_from_slice(&payload);
-    write_atomic(dir, FILE, &bytes)?;
-    Ok(bytes.len())
+    let mut head = Vec::with_capacity(64);
+    head.extend_from_slice(MAGIC);
+    head.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    head.push(version.len() as u8);
+    head.extend_from_slice(version);
+    head.extend_from_slice(&hash(config_toml.as_bytes()).to_le_bytes());
+    head.extend_from_slice(&m.len.to_le_bytes());
+    head.extend_from_slice(&m.hash.to_le_bytes());
+    write_atomic_with(dir, FILE, |w| {
+        w.write_all(&head)?;
+        let w = postcard::to_io(&saved, w).map_err(std::io::Error::other)?;
+        w.flush()
+    })?;
+    Ok(head.len() + m.len as usize)
 }
 
 /// The checkpoint file of run directory `dir`, or why there is none.
