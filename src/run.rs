@@ -283,9 +283,12 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 n = before as u64;
             }
         }
-        rs.watch.advance(&mut *engine, &scene, n, (state.time, state.step, rs.dt), &mut rs.failure_log)?;
+        let at = (state.time, state.step, rs.dt);
+        // No host copy while the engine steps (the cpu engine's neighbour-loop scratch), and one at a time
+        // (the 366k bar's is ~0.16 GB).
+        drop(std::mem::take(&mut state));
+        rs.watch.advance(&mut *engine, &scene, n, at, &mut rs.failure_log)?;
         rs.done += n;
-        drop(std::mem::take(&mut state)); // one host copy at a time (the 366k bar's is ~0.2 GB)
         state = engine.observe();
         if let Some(d) = check_state(&scene, &state, rs.dt) {
             diverged = Some(d);
@@ -345,6 +348,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         diverged,
         wall: wall0 + started.elapsed().as_secs_f64(),
     };
+    drop(engine); // the end of the run needs only the final state
     finish::finish(cfg, &opts.out, &scene, state, rs, series, recorder, &bins, ending)
 }
 

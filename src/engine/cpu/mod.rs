@@ -181,7 +181,7 @@ impl CpuEngine {
         }
         for &k in &removed {
             let i = sc.pairs.offsets.partition_point(|&o| o as usize <= k) - 1;
-            self.half.remove(&mut self.half_active, i, sc.pairs.neighbours[k] as usize);
+            self.half.remove(&sc.pairs, &mut self.half_active, i, sc.pairs.neighbours[k] as usize);
         }
         let continuous = sc.numerics.renormalisation == Renormalisation::Continuous;
         for i in touched_particles(&sc.pairs, &removed) {
@@ -345,6 +345,9 @@ impl Engine for CpuEngine {
     }
 
     fn snapshot(&mut self) -> State {
+        // The neighbour loops' scratch (~0.12 GB at 366k) is rebuilt by the next step: released here so that
+        // it and the host copy are never held together.
+        (self.deformation_sums, self.forces, self.h_scratch, self.xsph_sums) = Default::default();
         let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         State {
             step: self.step,
