@@ -63,7 +63,7 @@ impl PairKernels {
         for i in 0..scene.len() {
             let r = half.range(i);
             d.clear();
-            d.extend(half.j[r.clone()].iter().map(|&j| v3(&scene.x0[i]) - v3(&scene.x0[j as usize])));
+            d.extend(half.js(&scene.pairs, i).iter().map(|&j| v3(&scene.x0[i]) - v3(&scene.x0[j as usize])));
             spline.rows(&d, &mut w[r.clone()], &mut g[r]);
         }
         Some(PairKernels { w, g })
@@ -99,15 +99,16 @@ impl Topology<'_> {
     #[inline(always)]
     pub(super) fn half_pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> HalfIter<'s> {
         let range = self.half.range(i);
+        let js = self.half.js(&self.scene.pairs, i);
         let fly = self.cache.is_none();
         if fly {
             rows.k.clear();
             rows.d.clear();
             let xi = self.x(i);
-            for k in range.clone() {
+            for (k, &j) in range.clone().zip(js) {
                 if self.half_active[k] != 0 {
                     rows.k.push(k as u32);
-                    rows.d.push(xi - self.x(self.half.j[k] as usize));
+                    rows.d.push(xi - self.x(j as usize));
                 }
             }
             let n = rows.k.len();
@@ -115,13 +116,13 @@ impl Topology<'_> {
             rows.g.resize(n, Vector3::zeros());
             self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
         }
-        HalfIter { topo: self, k: range.start, end: range.end, fly, rows, r: 0 }
+        HalfIter { topo: self, k: range.start, start: range.start, end: range.end, js, fly, rows, r: 0 }
     }
 
     #[inline(always)]
-    fn pair(&self, k: usize, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
+    fn pair(&self, k: usize, j: u32, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
         let a = self.half_active[k];
-        (a != 0).then_some(HalfPair { j: self.half.j[k] as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
+        (a != 0).then_some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
     }
 
     /// The active neighbours `j` of `i` (its full row) with `(j, Wt_ij, gradWt_ij)`, evaluated on the fly
@@ -140,7 +141,10 @@ impl Topology<'_> {
 pub(super) struct HalfIter<'a> {
     topo: &'a Topology<'a>,
     k: usize,
+    /// The row's first half pair, and the row's upper particles (`HalfPairs::js`).
+    start: usize,
     end: usize,
+    js: &'a [u32],
     fly: bool,
     rows: &'a Rows,
     r: usize,
@@ -155,7 +159,8 @@ impl Iterator for HalfIter<'_> {
             while self.r < self.rows.k.len() {
                 let r = self.r;
                 self.r += 1;
-                if let Some(p) = self.topo.pair(self.rows.k[r] as usize, self.rows.w[r], self.rows.g[r]) {
+                let k = self.rows.k[r] as usize;
+                if let Some(p) = self.topo.pair(k, self.js[k - self.start], self.rows.w[r], self.rows.g[r]) {
                     return Some(p);
                 }
             }
@@ -163,7 +168,7 @@ impl Iterator for HalfIter<'_> {
             while self.k < self.end {
                 let k = self.k;
                 self.k += 1;
-                if let Some(p) = self.topo.pair(k, c.w[k], c.g[k]) {
+                if let Some(p) = self.topo.pair(k, self.js[k - self.start], c.w[k], c.g[k]) {
                     return Some(p);
                 }
             }

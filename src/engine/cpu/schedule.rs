@@ -12,7 +12,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use crate::scene::Scene;
+use crate::scene::{Pairs, Scene};
 
 /// [`HalfPairs::activity`] bit: the term goes to the lower particle `i`.
 pub(super) const TO_I: u8 = 1;
@@ -23,12 +23,14 @@ pub(super) const TO_J: u8 = 2;
 /// amortises its scheduling over ~10^4 pairs.
 const BLOCK: usize = 256;
 
-/// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours.
+/// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours. The
+/// upper particles are not stored again: a row of the scene's CSR is sorted, so the `j > i` of `i` are its
+/// tail, from `first[i]` on ([`HalfPairs::js`]).
 pub(super) struct HalfPairs {
-    /// CSR over particles into `j`.
+    /// CSR over particles into the half pairs.
     offsets: Vec<u32>,
-    /// The upper particle of each half pair.
-    pub(super) j: Vec<u32>,
+    /// Per particle: the index in the scene's CSR of its first neighbour above it.
+    first: Vec<u32>,
     /// Per block: its particles and the end of the interval it writes (`start..reach`).
     blocks: Vec<(Range<usize>, usize)>,
     /// Block indices per colour, in index order.
@@ -39,11 +41,13 @@ impl HalfPairs {
     pub(super) fn build(scene: &Scene) -> Self {
         let pairs = &scene.pairs;
         let n = scene.len();
-        let (mut offsets, mut j) = (Vec::with_capacity(n + 1), Vec::new());
+        let (mut offsets, mut first) = (Vec::with_capacity(n + 1), Vec::with_capacity(n));
         offsets.push(0u32);
         for i in 0..n {
-            j.extend(pairs.neighbours[pairs.range(i)].iter().filter(|&&nb| nb as usize > i));
-            offsets.push(j.len() as u32);
+            let r = pairs.range(i);
+            let below = pairs.neighbours[r.clone()].partition_point(|&nb| nb as usize <= i);
+            first.push((r.start + below) as u32);
+            offsets.push(offsets[i] + (r.len() - below) as u32);
         }
         // Blocks start afresh at every body, so that a body of a batched scene (`Scene::batch`) gets the
         // blocks, hence colours and summation order, of its own single scene: bit-identical to its single run.
@@ -52,7 +56,8 @@ impl HalfPairs {
         for body in &scene.bodies {
             for start in body.range.clone().step_by(BLOCK) {
                 let r = start..(start + BLOCK).min(body.range.end);
-                let reach = j[offsets[r.start] as usize..offsets[r.end] as usize].iter().map(|&x| x as usize + 1).max().unwrap_or(0).max(r.end);
+                // A row's tail ends at its largest neighbour.
+                let reach = r.clone().filter_map(|i| pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize].last()).map(|&x| x as usize + 1).max().unwrap_or(0).max(r.end);
                 blocks.push((r, reach));
             }
         }
@@ -69,7 +74,7 @@ impl HalfPairs {
             colours[c].push(b as u32);
             colour_reach[c] = *reach;
         }
-        HalfPairs { offsets, j, blocks, colours }
+        HalfPairs { offsets, first, blocks, colours }
     }
 
     /// Per half pair, which ends its term goes to: bit [`TO_I`] where the scene's pair `(i, j)` is active,
@@ -92,16 +97,23 @@ impl HalfPairs {
         out
     }
 
+    /// The upper particles of the half pairs of `i` (of `range(i)`, in order): the tail of its row in `pairs`,
+    /// the scene's CSR these half pairs were built from.
+    #[inline(always)]
+    pub(super) fn js<'a>(&self, pairs: &'a Pairs, i: usize) -> &'a [u32] {
+        &pairs.neighbours[self.first[i] as usize..pairs.offsets[i + 1] as usize]
+    }
+
     /// Clears in `activity` the end of the scene's pair `(i, j)`, removed by the fracture pass.
-    pub(super) fn remove(&self, activity: &mut [u8], i: usize, j: usize) {
+    pub(super) fn remove(&self, pairs: &Pairs, activity: &mut [u8], i: usize, j: usize) {
         let (lo, hi, bit) = if i < j { (i, j, TO_I) } else { (j, i, TO_J) };
         let r = self.range(lo);
-        if let Ok(h) = self.j[r.clone()].binary_search(&(hi as u32)) {
+        if let Ok(h) = self.js(pairs, lo).binary_search(&(hi as u32)) {
             activity[r.start + h] &= !bit;
         }
     }
 
-    /// The half pairs of particle `i` (indices into `j`, `kij`, `kji`).
+    /// The half pairs of particle `i` (indices into the activity and the cached kernels).
     #[inline]
     pub(super) fn range(&self, i: usize) -> Range<usize> {
         self.offsets[i] as usize..self.offsets[i + 1] as usize
@@ -109,7 +121,7 @@ impl HalfPairs {
 
     /// Number of half pairs.
     pub(super) fn len(&self) -> usize {
-        self.j.len()
+        *self.offsets.last().unwrap() as usize
     }
 
     /// Runs `body(scatter, particles)` over every block on the coloured schedule; `scatter` hands out the
