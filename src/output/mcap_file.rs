@@ -98,7 +98,7 @@ impl McapRecording {
 
     fn open(dir: &Path, name: &str, scene: &Scene, frame_every: f64, header: &[&str]) -> io::Result<McapRecording> {
         let file = BufWriter::new(File::create(dir.join(name))?);
-        let opts = ::mcap::WriteOptions::new().compression(Some(::mcap::Compression::Zstd)).library(format!("ringsph {}", env!("CARGO_PKG_VERSION")));
+        let opts = ::mcap::WriteOptions::new().compression(Some(::mcap::Compression::Zstd)).compression_threads(0).library(format!("ringsph {}", env!("CARGO_PKG_VERSION")));
         let mut writer = opts.create(file).map_err(mcap_err)?;
         let schema = PointCloud::get_schema().expect("foxglove.PointCloud has a schema");
         let cloud = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;

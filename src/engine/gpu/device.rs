@@ -36,7 +36,7 @@ pub fn open() -> Result<Gpu, String> {
         label: Some("ringsph"),
         required_features: wgpu::Features::empty(),
         required_limits: limits.clone(),
-        memory_hints: wgpu::MemoryHints::Performance,
+        memory_hints: wgpu::MemoryHints::MemoryUsage,
         ..Default::default()
     }))
     .map_err(|e| format!("GPU adapter {} refused a device: {e}", adapter.get_info().name))?;
