@@ -15,9 +15,10 @@ use nalgebra::{Matrix3, Vector3};
 #[inline(always)]
 pub fn hourglass_pair(xij0: Vector3<f64>, du: Vector3<f64>, hsum: &Matrix3<f64>, vj: f64, w: f64, e: f64, alpha: f64) -> Vector3<f64> {
     let xij = xij0 + du;
-    let r = xij.norm();
-    let delta = (hsum * xij0 - du * 2.0).dot(&xij) / r;
-    -xij * (0.5 * alpha * vj * w * e / xij0.norm_squared() * delta / r)
+    // The deviation `delta = (hsum X_ij - 2 du).x_ij / r` and the direction `x_ij / r` meet in one
+    // division by `r^2`: no square root, one division per pair.
+    let dot = (hsum * xij0 - du * 2.0).dot(&xij);
+    -xij * (0.5 * alpha * vj * w * e * dot / (xij0.norm_squared() * xij.norm_squared()))
 }
 
 /// Monaghan (1992) artificial viscosity force on `i` from the pair `(i, j)`, before the `V_i` factor, in
