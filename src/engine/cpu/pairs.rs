@@ -1,6 +1,9 @@
 //! How the cpu engine visits the active pairs: half pairs (each pair once, for both particles) with the
 //! pair kernels cached once (total Lagrangian), or evaluated on the fly row by row where they do not fit.
 
+use std::iter::Zip;
+use std::slice;
+
 use nalgebra::Vector3;
 
 use super::schedule::{HalfPairs, TO_I, TO_J};
@@ -115,7 +118,12 @@ impl Topology<'_> {
             rows.g.resize(n, Vector3::zeros());
             self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
         }
-        HalfIter { topo: self, k: range.start, end: range.end, fly, rows, r: 0 }
+        // The cached row as zipped slices: no bounds check per pair.
+        let cached = self.cache.as_ref().filter(|_| !fly).map(|c| {
+            let r = range.clone();
+            self.half.j[r.clone()].iter().zip(&self.half_active[r.clone()]).zip(&c.w[r.clone()]).zip(&c.g[r])
+        });
+        HalfIter { topo: self, cached, rows, r: 0 }
     }
 
     #[inline(always)]
@@ -139,31 +147,30 @@ impl Topology<'_> {
 /// The iterator of [`Topology::half_pairs`]: over the cache's half pairs, or over the row evaluated on the fly.
 pub(super) struct HalfIter<'a> {
     topo: &'a Topology<'a>,
-    k: usize,
-    end: usize,
-    fly: bool,
+    /// The cache's row (`j`, activity, `Wt`, `gradWt`); `None` on the fly.
+    cached: Option<CachedRow<'a>>,
     rows: &'a Rows,
     r: usize,
 }
+
+type CachedRow<'a> = Zip<Zip<Zip<slice::Iter<'a, u32>, slice::Iter<'a, u8>>, slice::Iter<'a, f64>>, slice::Iter<'a, Vector3<f64>>>;
 
 impl Iterator for HalfIter<'_> {
     type Item = HalfPair;
 
     #[inline(always)]
     fn next(&mut self) -> Option<HalfPair> {
-        if self.fly {
+        if let Some(row) = &mut self.cached {
+            for (((&j, &a), &w), &g) in row.by_ref() {
+                if a != 0 {
+                    return Some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g });
+                }
+            }
+        } else {
             while self.r < self.rows.k.len() {
                 let r = self.r;
                 self.r += 1;
                 if let Some(p) = self.topo.pair(self.rows.k[r] as usize, self.rows.w[r], self.rows.g[r]) {
-                    return Some(p);
-                }
-            }
-        } else if let Some(c) = self.topo.cache {
-            while self.k < self.end {
-                let k = self.k;
-                self.k += 1;
-                if let Some(p) = self.topo.pair(k, c.w[k], c.g[k]) {
                     return Some(p);
                 }
             }
