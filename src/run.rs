@@ -135,6 +135,19 @@ impl RunState {
         }
     }
 
+    /// The row of the initial `state`, which starts series.csv (it grows row by row; rings: without the
+    /// probe columns, added at the end) and the recordings in `out`.
+    fn first_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, out: &std::path::Path) -> std::io::Result<(Series, Recorder)> {
+        let header = SeriesRow::header(scene);
+        let mut series = Series::create(out, &header)?;
+        self.row(scene, state, bins);
+        series.row(&self.rows[0])?;
+        let mut recorder = Recorder::create(out, scene, cfg.frame_every, &header)?;
+        recorder.series(&self.rows[0])?;
+        recorder.good(scene, state)?;
+        Ok((series, recorder))
+    }
+
     /// An output row at `state` (step `done`): the row, written to series.csv and the recording, the next
     /// row's step set; `Some` where the energy residual says the run diverged (the state then not recorded).
     fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
@@ -216,19 +229,15 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     let is_ring = matches!(scene.kind, SceneKind::Ring { .. });
     let bins = necks::bins(&scene);
 
-    let resumed = restart.from.is_some();
-    let (mut rs, mut state, mut series) = match restart.from {
+    let (mut rs, mut state, mut series, mut recorder) = match restart.from {
         None => {
             let state = engine.observe();
             let (v_max, j_max) = speed_and_dilatation(&state);
             let dt = scene.stable_dt(v_max, j_max);
             engine.set_dt(dt);
             let mut rs = RunState::start(cfg, &scene, &state, dt, engine.check_every(), engine.failures());
-            // series.csv grows row by row (rings: without the probe columns, added at the end).
-            let mut series = Series::create(&opts.out, &SeriesRow::header(&scene)).map_err(io)?;
-            rs.row(&scene, &state, &bins);
-            series.row(rs.rows.last().unwrap()).map_err(io)?;
-            (rs, state, series)
+            let (series, recorder) = rs.first_row(cfg, &scene, &state, &bins, &opts.out).map_err(io)?;
+            (rs, state, series, recorder)
         }
         Some(ck) => {
             engine.load(&ck.state);
@@ -236,18 +245,12 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             if !opts.quiet {
                 eprintln!("resuming at step {} (t = {:.3} us)", ck.state.step, ck.state.time * 1e6);
             }
-            let series = Series::resume(&opts.out, &SeriesRow::header(&scene), &ck.run.rows).map_err(io)?;
-            (ck.run, ck.state, series)
+            let header = SeriesRow::header(&scene);
+            let series = Series::resume(&opts.out, &header, &ck.run.rows).map_err(io)?;
+            // run.mcap, frames/ and run.pvd keep what was recorded up to the checkpoint.
+            let recorder = Recorder::resume(&opts.out, &scene, cfg.frame_every, &header, ck.run.recorded, &ck.state).map_err(io)?;
+            (ck.run, ck.state, series, recorder)
         }
-    };
-    // run.mcap, frames/ and run.pvd: a resumed run keeps what was recorded up to its checkpoint.
-    let mut recorder = if !resumed {
-        let mut r = Recorder::create(&opts.out, &scene, cfg.frame_every, &SeriesRow::header(&scene)).map_err(io)?;
-        r.series(&rs.rows[0]).map_err(io)?;
-        r.good(&scene, &state).map_err(io)?;
-        r
-    } else {
-        Recorder::resume(&opts.out, &scene, cfg.frame_every, &SeriesRow::header(&scene), rs.recorded, &state).map_err(io)?
     };
     let wall0 = rs.wall;
     // Steps left: a fixed count with --steps, else up to the end time at the current dt (which may change).

@@ -15,7 +15,7 @@ use super::finish::{finish, Ending};
 use super::progress::{Progress, Tick};
 use super::{interrupted, make_engine, speed_and_dilatation, RunState, RING_MEASURE_TIME};
 use crate::analysis::divergence::{check_state, Divergence};
-use crate::analysis::{necks, SeriesRow};
+use crate::analysis::necks;
 use crate::config::Config;
 use crate::engine::{Engine, EngineKind, State};
 use crate::output::frames::Recorder;
@@ -142,14 +142,8 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
         let part = Part { particles, pairs, bodies };
         let sub = part.split(&state);
         let mut rs = RunState::start(cfg, &scene, &sub, dt, engine.check_every(), 0);
-        let header = SeriesRow::header(&scene);
         let bins = necks::bins(&scene);
-        let mut series = Series::create(out, &header).map_err(io)?;
-        rs.row(&scene, &sub, &bins);
-        series.row(rs.rows.last().unwrap()).map_err(io)?;
-        let mut recorder = Recorder::create(out, &scene, cfg.frame_every, &header).map_err(io)?;
-        recorder.series(&rs.rows[0]).map_err(io)?;
-        recorder.good(&scene, &sub).map_err(io)?;
+        let (series, recorder) = rs.first_row(cfg, &scene, &sub, &bins, out).map_err(io)?;
         let m = Member { cfg, out, scene, bins, part, rs, series, recorder, ended: None };
         members.push(m);
     }
