@@ -66,6 +66,19 @@ pub(crate) fn speed_and_dilatation(st: &State) -> (f64, f64) {
 /// The ring measurement time of SPEC §11 (`radial_velocity_40us`, the paper's nominal expansion speed).
 pub const RING_MEASURE_TIME: f64 = 40e-6;
 
+/// The steps to advance from `time` at `dt`, at most `n`, so that a ring stops at the last step before
+/// [`RING_MEASURE_TIME`] and at the first after it (past it, `n`).
+pub(crate) fn ring_stop(n: u64, time: f64, dt: f64) -> u64 {
+    let before = ((RING_MEASURE_TIME - time) / dt).floor();
+    if before == 0.0 {
+        1
+    } else if before >= 1.0 && (before as u64) < n {
+        before as u64
+    } else {
+        n
+    }
+}
+
 /// Checkpointing of a long run (README "Long runs"): `--checkpoint-every` and `--resume`.
 #[derive(Default)]
 pub struct Restart {
@@ -279,12 +292,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         let mut n = (rs.next_row - rs.done).min(left);
         // Rings: stop at the last step before the measurement time and at the first after it.
         if is_ring && rs.measured.is_none() {
-            let before = ((RING_MEASURE_TIME - state.time) / rs.dt).floor();
-            if before == 0.0 {
-                n = 1;
-            } else if before >= 1.0 && (before as u64) < n {
-                n = before as u64;
-            }
+            n = ring_stop(n, state.time, rs.dt);
         }
         let at = (state.time, state.step, rs.dt);
         // No host copy while the engine steps (the cpu engine's neighbour-loop scratch), and one at a time

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use super::finish::{finish, Ending};
 use super::progress::{Progress, Tick};
-use super::{interrupted, make_engine, speed_and_dilatation, RunState, RING_MEASURE_TIME};
+use super::{interrupted, make_engine, ring_stop, speed_and_dilatation, RunState};
 use crate::analysis::divergence::{check_state, Divergence};
 use crate::analysis::necks;
 use crate::config::Config;
@@ -171,15 +171,9 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
             break;
         }
         let mut n = (next_row - done).min(left);
-        // Rings: stop at the last step before the measurement time and at the first after it (as `run`;
-        // past it `before` is negative).
+        // Rings: stop at the last step before the measurement time and at the first after it (as `run`).
         if is_ring {
-            let before = ((RING_MEASURE_TIME - state.time) / dt).floor();
-            if before == 0.0 {
-                n = 1;
-            } else if before >= 1.0 && (before as u64) < n {
-                n = before as u64;
-            }
+            n = ring_stop(n, state.time, dt);
         }
         advance(&mut *engine, &batched, &mut members, n, (state.time, state.step, dt))?;
         done += n;
