@@ -1,0 +1,61 @@
+//! The gpu engine on wgpu's GL backend (`WGPU_BACKEND=gl`; Mesa llvmpipe on a machine without a GPU),
+//! issue 9. wgpu reads `WGPU_BACKEND` when the engine opens its adapter and the README's test command sets
+//! it to `vulkan`, so the GL checks run in a child process: this test binary again, this test alone, with
+//! `WGPU_BACKEND=gl`. The child asserts that its adapter is a GL one and compares the gpu engine with the cpu
+//! engine on the bar (every pass of a bar step, hourglass and XSPH on) and on a coarse ring (the loading
+//! pass: circuit, EM force, Joule heating), with the tolerances of `equivalence.rs` and
+//! `equivalence_ring.rs`. Without a GL adapter the child skips, or fails where `RINGSPH_REQUIRE_GPU=1`.
+
+mod common;
+
+use std::sync::Arc;
+
+use ringsph::engine::EngineKind;
+
+const CHILD: &str = "RINGSPH_GL_CHILD";
+const RAN_ON_GL: &str = "ran on the GL adapter:";
+
+#[test]
+fn gpu_engine_on_gl_matches_cpu() {
+    if std::env::var_os(CHILD).is_none() {
+        let exe = std::env::current_exe().expect("test binary");
+        let out = std::process::Command::new(exe)
+            .args(["--exact", "gpu_engine_on_gl_matches_cpu", "--nocapture", "--test-threads=1"])
+            .env(CHILD, "1")
+            .env("WGPU_BACKEND", "gl")
+            .output()
+            .expect("child test process");
+        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        println!("{text}");
+        assert!(out.status.success(), "the GL child failed");
+        if !text.contains(RAN_ON_GL) {
+            // The child found no adapter and was allowed to skip (RINGSPH_REQUIRE_GPU unset).
+            assert!(std::env::var("RINGSPH_REQUIRE_GPU").as_deref() != Ok("1"), "the GL child ran nothing");
+            println!("skipped: no GL adapter");
+        }
+        return;
+    }
+    use ringsph::engine::Engine;
+    let cfg = ringsph::config::Config::shipped("bar-5k", &[]).unwrap();
+    let Some(gpu) = common::gpu_engine(&Arc::new(cfg.build_scene())) else { return };
+    let adapter = gpu.adapter();
+    assert!(adapter.contains("[Gl,"), "WGPU_BACKEND=gl gave a non-GL adapter: {adapter}");
+    drop(gpu);
+
+    let mut r = common::Report::new();
+    let cpu = common::run_case("bar-5k", &[], EngineKind::Cpu, Some(200), "gl-bar-cpu");
+    let gl = common::run_case("bar-5k", &[], EngineKind::Gpu, Some(200), "gl-bar-gpu");
+    assert_eq!((gl.summary.engine.as_str(), gl.summary.steps), ("gpu", 200));
+    assert!(gl.summary.adapter.contains("[Gl,"), "{}", gl.summary.adapter);
+    for (name, figure) in common::series_differences(&gl, &cpu) {
+        r.check(&format!("bar-5k, 200 steps: {name}"), figure, common::series_tolerance(&cpu, &name, 1e-3));
+    }
+    let sets = ["ring.dx=0.25 mm"];
+    let cpu = common::run_case("8kv", &sets, EngineKind::Cpu, Some(200), "gl-ring-cpu");
+    let gl = common::run_case("8kv", &sets, EngineKind::Gpu, Some(200), "gl-ring-gpu");
+    for (name, figure) in common::series_differences(&gl, &cpu) {
+        r.check(&format!("8kv at 0.25 mm, 200 steps: {name}"), figure, common::series_tolerance(&cpu, &name, 1e-3));
+    }
+    r.finish();
+    println!("{RAN_ON_GL} {adapter}");
+}
