@@ -134,9 +134,25 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(stdout.contains("particle-steps/s") && stdout.contains("time per pass"), "{stdout}");
-    let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    let mut b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    // The per-pass device times: null on the cpu engine and on adapters without timestamp queries, else one
+    // positive time per step pass (lavapipe has them).
+    let device_times: Vec<serde_json::Value> =
+        b["rows"].as_array_mut().unwrap().iter_mut().map(|r| r.as_object_mut().unwrap().remove("pass_device_ms").expect("pass_device_ms")).collect();
     all_finite(&b, "bench");
     let rows = b["rows"].as_array().unwrap();
+    for (t, e) in device_times.iter().zip(engines.split(',')) {
+        if e == "cpu" || t.is_null() {
+            assert!(t.is_null(), "{e}: {t}");
+            continue;
+        }
+        all_finite(t, "pass_device_ms");
+        assert_eq!(names(t), ["loading", "deformation", "stress", "fracture", "force", "position"]);
+        for p in t.as_array().unwrap().iter().filter(|p| ["deformation", "stress", "force", "position"].contains(&p["pass"].as_str().unwrap())) {
+            assert!(p["ms"].as_f64().unwrap() > 0.0, "{e}: {p}");
+        }
+        assert!(stdout.contains("device time per pass"), "{stdout}");
+    }
     assert_eq!(rows.len(), engines.split(',').count());
     for (r, e) in rows.iter().zip(engines.split(',')) {
         assert_eq!(r["case"], "bar-5k");

@@ -86,6 +86,9 @@ pub struct Row {
     /// `bytes_per_s / copy_bandwidth_bytes_per_s`.
     pub bandwidth_fraction: f64,
     pub pass_ms: Vec<PassTime>,
+    /// Device time of each pass within whole steps, from timestamp queries (gpu engine where the adapter has
+    /// them; null otherwise) [ms per step].
+    pub pass_device_ms: Option<Vec<PassTime>>,
     pub passes_run: Vec<String>,
     pub passes_skipped: Vec<SkipTime>,
     pub term_costs: Vec<TermCost>,
@@ -180,6 +183,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
     let reps = (steps / 4).max(1);
     let pass_ms: Vec<PassTime> =
         [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
+    let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(p, ms)| PassTime { pass: pass_name(p), ms }).collect());
     let peak_host_bytes = peak_rss().unwrap_or(0);
     let device_bytes = engine.device_bytes().unwrap_or(0);
     let plan = engine.passes(&scene);
@@ -225,6 +229,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
         copy_bandwidth_bytes_per_s: copy,
         bandwidth_fraction: bytes * pss / copy,
         pass_ms,
+        pass_device_ms,
         passes_run: plan.run,
         passes_skipped,
         term_costs,
@@ -234,6 +239,11 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
     };
     let text = table(&row);
     Ok((row, text))
+}
+
+/// Steps of the timestamp-query timing (`GpuEngine::pass_device_ms` of `steps / 4`, at most 64).
+fn reps_timed(steps: u64) -> u64 {
+    (steps / 4).clamp(1, 64)
 }
 
 /// The printed table of a row.
@@ -254,6 +264,18 @@ fn table(r: &Row) -> String {
     let _ = writeln!(out, "time per pass ({} repetitions each):", (r.steps / 4).max(1));
     for p in &r.pass_ms {
         let _ = writeln!(out, "  {:<12} {:9.3} ms", p.pass, p.ms);
+    }
+    match &r.pass_device_ms {
+        Some(times) => {
+            let _ = writeln!(out, "device time per pass within whole steps (timestamp queries, {} steps):", reps_timed(r.steps));
+            for p in times {
+                let _ = writeln!(out, "  {:<12} {:9.3} ms", p.pass, p.ms);
+            }
+        }
+        None if r.engine == "gpu" => {
+            let _ = writeln!(out, "device time per pass: the adapter has no timestamp queries");
+        }
+        None => {}
     }
     for s in &r.passes_skipped {
         let _ = writeln!(out, "  skipped {:<10} ({})", s.pass, s.why);

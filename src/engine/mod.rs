@@ -196,6 +196,11 @@ pub trait Engine {
     fn check_every(&self) -> u64 {
         1
     }
+    /// The device time of each pass of a step, mean over `steps` steps that this advances the state by [ms]
+    /// (gpu engine where the adapter has timestamp queries; `None` otherwise).
+    fn pass_device_ms(&mut self, _steps: u64) -> Option<Vec<(Pass, f64)>> {
+        None
+    }
     /// How many particles' `corrected` kernel fell back to `shepard` (SPEC §7).
     fn kernel_fallbacks(&mut self) -> usize {
         self.snapshot().kernel.iter().filter(|k| k.fallback).count()

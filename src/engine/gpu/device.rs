@@ -7,6 +7,9 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
     pub limits: wgpu::Limits,
+    /// Whether the device has timestamp queries between commands (`TIMESTAMP_QUERY` with
+    /// `TIMESTAMP_QUERY_INSIDE_ENCODERS`), for the per-pass device times of `ringsph-gpu bench`.
+    pub timestamps: bool,
 }
 
 impl Gpu {
@@ -32,13 +35,15 @@ pub fn open() -> Result<Gpu, String> {
     let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, None))
         .map_err(|e| format!("no GPU adapter ({e}); install a Vulkan driver (e.g. mesa lavapipe) or set WGPU_BACKEND"))?;
     let limits = adapter.limits();
+    let ts = wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS;
+    let timestamps = adapter.features().contains(ts);
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("ringsph"),
-        required_features: wgpu::Features::empty(),
+        required_features: if timestamps { ts } else { wgpu::Features::empty() },
         required_limits: limits.clone(),
         memory_hints: wgpu::MemoryHints::MemoryUsage,
         ..Default::default()
     }))
     .map_err(|e| format!("GPU adapter {} refused a device: {e}", adapter.get_info().name))?;
-    Ok(Gpu { device, queue, info: adapter.get_info(), limits })
+    Ok(Gpu { device, queue, info: adapter.get_info(), limits, timestamps })
 }

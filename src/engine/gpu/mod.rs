@@ -12,6 +12,7 @@ pub mod fracture;
 pub mod layout;
 pub mod passes;
 pub mod shaders;
+mod timing;
 pub mod transfer;
 
 use std::sync::Arc;
@@ -192,6 +193,10 @@ impl Engine for GpuEngine {
 
     fn check_every(&self) -> u64 {
         STEPS_PER_SUBMIT
+    }
+
+    fn pass_device_ms(&mut self, steps: u64) -> Option<Vec<(Pass, f64)>> {
+        self.timed_steps(steps)
     }
 
     fn device_bytes(&self) -> Option<u64> {
