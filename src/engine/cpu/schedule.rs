@@ -3,10 +3,12 @@
 //! The pair terms of the deformation, force and XSPH sums serve both ends of a pair (SPEC §2: the term of
 //! `j` is the term of `i` with the gradient's sign flipped; §3, §4, §12: antisymmetric). So the neighbour
 //! loops run over half pairs `(i, j > i)` and add each term to `i` and to `j`. The particles are cut into
-//! fixed blocks of consecutive indices; a block writes its own particles and the `j`s of its pairs, an
-//! index interval. Blocks whose intervals overlap get different colours; the colours run one after the
-//! other, the blocks of one colour in parallel, each block in index order. Every particle's sum is then
-//! added in the same order whatever the number of threads: results are bit-identical across thread counts.
+//! fixed blocks of consecutive indices; a block writes its own particles and the `j`s of its pairs, a set
+//! of index intervals (one interval in a bar, ordered along its length; several in a ring, ordered by
+//! plane, circle and angle, where a block's neighbours lie at its angles in the next circles and planes).
+//! Blocks whose write sets meet get different colours; the colours run one after the other, the blocks of
+//! one colour in parallel, each block in index order. Every particle's sum is then added in the same order
+//! whatever the number of threads: results are bit-identical across thread counts.
 
 use std::ops::Range;
 
@@ -20,8 +22,13 @@ pub(super) const TO_I: u8 = 1;
 pub(super) const TO_J: u8 = 2;
 
 /// Particles per block: small enough for several blocks per colour, large enough that one rayon task
-/// amortises its scheduling over ~10^4 pairs.
+/// amortises its scheduling over ~10^4 pairs. A bar's blocks (two cross-sections each) fall into two
+/// colours whatever their size. A ring's write sets are angular slices of the next circles and planes, so
+/// its colours hold few blocks of 256 (7kv: 98 blocks in 18 colours) and uneven shares for the threads;
+/// blocks of `RING_BLOCK` give it more per colour (7kv: 390 in 22). Per scene kind, so that a body of a
+/// batched scene has the blocks of its single scene.
 const BLOCK: usize = 256;
+const RING_BLOCK: usize = 64;
 
 /// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours. The
 /// upper particles are not stored again: a row of the scene's CSR is sorted, so the `j > i` of `i` are its
@@ -31,7 +38,8 @@ pub(super) struct HalfPairs {
     offsets: Vec<u32>,
     /// Per particle: the index in the scene's CSR of its first neighbour above it.
     first: Vec<u32>,
-    /// Per block: its particles and the end of the interval it writes (`start..reach`).
+    /// Per block: its particles and the hull of the indices it writes (`start..reach`; the write set
+    /// itself, which colours are built from, is a union of intervals inside it).
     blocks: Vec<(Range<usize>, usize)>,
     /// Block indices per colour, in index order.
     colours: Vec<Vec<u32>>,
@@ -52,29 +60,40 @@ impl HalfPairs {
         // Blocks start afresh at every body, so that a body of a batched scene (`Scene::batch`) gets the
         // blocks, hence colours and summation order, of its own single scene: bit-identical to its single run.
         let mut blocks = Vec::new();
+        let mut writes = Vec::new();
         assert!(scene.bodies.first().is_some_and(|b| b.range.start == 0) && scene.bodies.last().is_some_and(|b| b.range.end == n), "the bodies cover the particles");
+        let size = match scene.kind {
+            crate::scene::SceneKind::Ring { .. } => RING_BLOCK,
+            _ => BLOCK,
+        };
         for body in &scene.bodies {
-            for start in body.range.clone().step_by(BLOCK) {
-                let r = start..(start + BLOCK).min(body.range.end);
-                // A row's tail ends at its largest neighbour.
-                let reach = r.clone().filter_map(|i| pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize].last()).map(|&x| x as usize + 1).max().unwrap_or(0).max(r.end);
-                blocks.push((r, reach));
+            for start in body.range.clone().step_by(size) {
+                let r = start..(start + size).min(body.range.end);
+                let set = write_set(pairs, &first, r.clone());
+                blocks.push((r, set.last().map_or(start, |w| w.end)));
+                writes.push(set);
             }
         }
-        // Greedy colouring in block order: intervals start at their block's start, so an earlier block
-        // overlaps this one exactly when its reach passes this start. No pair crosses bodies, so every colour
-        // is free at a body's first block and a body's colours are those of its single scene.
-        let (mut colours, mut colour_reach): (Vec<Vec<u32>>, Vec<usize>) = (Vec::new(), Vec::new());
-        for (b, (r, reach)) in blocks.iter().enumerate() {
-            let c = colour_reach.iter().position(|&end| end <= r.start).unwrap_or_else(|| {
+        // Greedy colouring in block order: a block takes the first colour none of whose blocks writes an
+        // index it writes. No pair crosses bodies, so a body's blocks meet no earlier body's writes and get
+        // the colours of its single scene (`Scene::batch`: bit-identical to its single run).
+        let (mut colours, mut colour_writes): (Vec<Vec<u32>>, Vec<Vec<Range<usize>>>) = (Vec::new(), Vec::new());
+        for (b, set) in writes.iter().enumerate() {
+            let c = colour_writes.iter().position(|used| !meet(used, set)).unwrap_or_else(|| {
                 colours.push(Vec::new());
-                colour_reach.push(0);
+                colour_writes.push(Vec::new());
                 colours.len() - 1
             });
             colours[c].push(b as u32);
-            colour_reach[c] = *reach;
+            colour_writes[c] = union(&colour_writes[c], set);
         }
         HalfPairs { offsets, first, blocks, colours }
+    }
+
+    /// Number of colours (barriers per neighbour loop).
+    #[cfg(test)]
+    pub(super) fn colour_count(&self) -> usize {
+        self.colours.len()
     }
 
     /// Per half pair, which ends its term goes to: bit [`TO_I`] where the scene's pair `(i, j)` is active,
@@ -139,11 +158,59 @@ impl HalfPairs {
     }
 }
 
-/// `acc`'s base pointer, shared by the blocks of one colour (their intervals are disjoint).
+/// The indices the block `r` writes: its particles and the upper ends of their half pairs (each row's tail
+/// from `first[i]`), as sorted disjoint intervals.
+fn write_set(pairs: &Pairs, first: &[u32], r: Range<usize>) -> Vec<Range<usize>> {
+    let mut js: Vec<u32> = r.clone().flat_map(|i| pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize].iter().copied()).collect();
+    js.extend(r.start as u32..r.end as u32);
+    js.sort_unstable();
+    js.dedup();
+    let mut out: Vec<Range<usize>> = Vec::new();
+    for j in js.into_iter().map(|j| j as usize) {
+        match out.last_mut() {
+            Some(last) if last.end == j => last.end = j + 1,
+            _ => out.push(j..j + 1),
+        }
+    }
+    out
+}
+
+/// Whether two sorted lists of disjoint intervals share an index.
+fn meet(a: &[Range<usize>], b: &[Range<usize>]) -> bool {
+    let (mut x, mut y) = (0, 0);
+    while x < a.len() && y < b.len() {
+        if a[x].end <= b[y].start {
+            x += 1;
+        } else if b[y].end <= a[x].start {
+            y += 1;
+        } else {
+            return true;
+        }
+    }
+    false
+}
+
+/// The union of two sorted lists of disjoint intervals, sorted, with touching intervals merged.
+fn union(a: &[Range<usize>], b: &[Range<usize>]) -> Vec<Range<usize>> {
+    let mut all: Vec<Range<usize>> = a.iter().chain(b).cloned().collect();
+    all.sort_unstable_by_key(|r| r.start);
+    let mut out: Vec<Range<usize>> = Vec::with_capacity(all.len());
+    for r in all {
+        match out.last_mut() {
+            Some(last) if r.start <= last.end => last.end = last.end.max(r.end),
+            _ => out.push(r),
+        }
+    }
+    out
+}
+
+/// `acc`'s base pointer, shared by the blocks of one colour (their write sets are disjoint).
 struct SharedPtr<A>(*mut A);
 
-// SAFETY: the pointer is only dereferenced through `Scatter::at`, within intervals that no two
-// concurrently running blocks share (`HalfPairs::run`); `A: Send` lets the entries move across threads.
+// SAFETY: the pointer is only dereferenced through `Scatter::at`, by a block's loop body, at the block's
+// own particles and the upper ends of its half pairs, i.e. within its write set, which no other block of
+// its colour (the only ones running at the same time, `HalfPairs::run`) shares; `A: Send` lets the entries
+// move across threads.
 unsafe impl<A: Send> Sync for SharedPtr<A> {}
 
 impl<A> SharedPtr<A> {
@@ -152,7 +219,7 @@ impl<A> SharedPtr<A> {
     }
 }
 
-/// A block's write access to the accumulators of its interval.
+/// A block's write access to the accumulators of its write set (checked against the set's hull).
 pub(super) struct Scatter<'a, A> {
     ptr: *mut A,
     lo: usize,
@@ -161,30 +228,53 @@ pub(super) struct Scatter<'a, A> {
 }
 
 impl<A> Scatter<'_, A> {
-    /// The accumulator of particle `p`, which must lie in the block's interval.
+    /// The accumulator of particle `p`, which must be in the block's write set (its particles and the
+    /// upper ends of their half pairs); the check here is against the set's hull.
     #[inline(always)]
     pub(super) fn at(&mut self, p: usize) -> &mut A {
         assert!(p >= self.lo && p < self.hi, "particle {p} outside the block's interval {}..{}", self.lo, self.hi);
-        // SAFETY: `p` is inside this block's interval, which no other running block writes, and within
-        // `acc` (the interval ends at most at the particle count); `&mut self` keeps one borrow at a time.
+        // SAFETY: callers pass the block's own particles and the upper ends of its half pairs: its write
+        // set, which no other running block writes; `p` is within `acc` (the hull ends at most at the
+        // particle count); `&mut self` keeps one borrow at a time.
         unsafe { &mut *self.ptr.add(p) }
     }
 }
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn colours_never_share_an_interval() {
-        let cfg = crate::config::Config::shipped("bar-5k", &[]).unwrap();
-        let scene = cfg.build_scene();
-        let h = super::HalfPairs::build(&scene);
+    use super::{meet, union, write_set, HalfPairs};
+
+    /// No two blocks of one colour write a common index, checked on the exact write sets.
+    fn check(case: &str, sets: &[&str]) -> HalfPairs {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let scene = crate::config::Config::shipped(case, &sets).unwrap().build_scene();
+        let h = HalfPairs::build(&scene);
         assert_eq!(h.len() * 2, scene.pairs.len());
-        for colour in &h.colours {
-            for w in colour.windows(2) {
-                let (a, b) = (&h.blocks[w[0] as usize], &h.blocks[w[1] as usize]);
-                assert!(a.1 <= b.0.start, "blocks {} and {} of one colour overlap", w[0], w[1]);
+        for (c, colour) in h.colours.iter().enumerate() {
+            let mut used = Vec::new();
+            for &b in colour {
+                let set = write_set(&scene.pairs, &h.first, h.blocks[b as usize].0.clone());
+                assert!(!meet(&used, &set), "{case}: block {b} of colour {c} writes an index another block of it writes");
+                used = union(&used, &set);
             }
         }
-        assert!(h.colours.len() < h.blocks.len(), "the bar's blocks should share colours");
+        println!("{case}: {} blocks in {} colours", h.blocks.len(), h.colour_count());
+        h
+    }
+
+    #[test]
+    fn blocks_of_one_colour_never_write_the_same_particle() {
+        let bar = check("bar-5k", &[]);
+        assert_eq!(bar.colour_count(), 2, "a bar's blocks interleave in two colours");
+        // The ring: ordered by plane, circle and angle, so a block's writes are several intervals.
+        let ring = check("7kv", &[]);
+        assert!(ring.colour_count() < ring.blocks.len() / 4, "the ring's blocks should share colours: {}", ring.colour_count());
+    }
+
+    #[test]
+    fn interval_sets() {
+        assert!(!meet(&[0..2, 5..7], &[2..5, 7..9]));
+        assert!(meet(&[0..2, 5..7], &[6..7, 8..9]));
+        assert_eq!(union(&[0..2, 5..7], &[2..3, 9..10]), [0..3, 5..7, 9..10]);
     }
 }
