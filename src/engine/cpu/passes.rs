@@ -143,10 +143,14 @@ impl CpuEngine {
             for i in block {
                 let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
                 let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
+                let ri = if stab.on { Some(stab.row(sc, &topo, u, v, &h, i)) } else { None };
                 for p in topo.half_pairs(i, &mut rows) {
                     // Antisymmetric in the raw gradient: the term of `(j, i)` is `-t`, exactly.
                     let t = if with_w { (qmi + q_mat[p.j]) * p.g + (qvi - q_vec[p.j]) * p.w } else { (qmi + q_mat[p.j]) * p.g };
-                    let s = if stab.on { stab.pair(sc, &topo, u, v, &h, i, p.j, p.w, p.g) } else { Vector3::zeros() };
+                    let s = match &ri {
+                        Some(ri) => stab.pair(sc, &topo, u, v, &h, ri, p.j, p.w, p.g),
+                        None => Vector3::zeros(),
+                    };
                     let volj = sc.volume[p.j];
                     if p.to_i {
                         force += t * volj;

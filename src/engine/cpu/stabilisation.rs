@@ -29,9 +29,16 @@ impl<'a> Stabilisation<'a> {
         }
     }
 
+    /// What [`Stabilisation::pair`] reads of the lower particle `i`, once per row.
+    #[inline(always)]
+    pub(super) fn row(&self, sc: &Scene, topo: &Topology, u: &[Vector3<f64>], v: &[Vector3<f64>], h: &[Matrix3<f64>], i: usize) -> Row {
+        let mi = sc.material[i] as usize;
+        Row { x: topo.x(i), u: u[i], v: v[i], h: h[i], youngs: self.youngs[mi], density: sc.materials[mi].density, wave_speed: self.wave_speed[mi] }
+    }
+
     /// The hourglass and viscosity force on `i` from the pair `(i, j)` per unit `V_i V_j` (the force on `i`
-    /// is this times `V_i V_j`; on `j`, its negative times `V_i V_j`: both terms are antisymmetric). Failed
-    /// particles have no pairs, so none of them enters.
+    /// is this times `V_i V_j`; on `j`, its negative times `V_i V_j`: both terms are antisymmetric), with
+    /// `ri` the [`Stabilisation::row`] of `i`. Failed particles have no pairs, so none of them enters.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn pair(
@@ -41,26 +48,37 @@ impl<'a> Stabilisation<'a> {
         u: &[Vector3<f64>],
         v: &[Vector3<f64>],
         h: &[Matrix3<f64>],
-        i: usize,
+        ri: &Row,
         j: usize,
         w: f64,
         gw: Vector3<f64>,
     ) -> Vector3<f64> {
-        let (mi, mj) = (sc.material[i] as usize, sc.material[j] as usize);
-        let xij0 = topo.x(j) - topo.x(i);
-        let du = u[j] - u[i];
+        let mj = sc.material[j] as usize;
+        let xij0 = topo.x(j) - ri.x;
+        let du = u[j] - ri.u;
         let mut out = Vector3::zeros();
         if self.hourglass > 0.0 {
-            let e = 0.5 * (self.youngs[mi] + self.youngs[mj]);
-            out += hourglass_pair(xij0, du, &(h[i] + h[j]), 1.0, w, e, self.hourglass);
+            let e = 0.5 * (ri.youngs + self.youngs[mj]);
+            out += hourglass_pair(xij0, du, &(ri.h + h[j]), 1.0, w, e, self.hourglass);
         }
         let [a, b] = self.viscosity;
         if a > 0.0 || b > 0.0 {
-            let rho0 = 0.5 * (sc.materials[mi].density + sc.materials[mj].density);
-            let c = 0.5 * (self.wave_speed[mi] + self.wave_speed[mj]);
+            let rho0 = 0.5 * (ri.density + sc.materials[mj].density);
+            let c = 0.5 * (ri.wave_speed + self.wave_speed[mj]);
             // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
-            out += viscosity_pair(-(xij0 + du), v[i] - v[j], -gw.norm(), 1.0, rho0, c, sc.numerics.h, a, b);
+            out += viscosity_pair(-(xij0 + du), ri.v - v[j], -gw.norm(), 1.0, rho0, c, sc.numerics.h, a, b);
         }
         out
     }
+}
+
+/// The lower particle's part of a stabilisation pair term, read once per row ([`Stabilisation::row`]).
+pub(super) struct Row {
+    x: Vector3<f64>,
+    u: Vector3<f64>,
+    v: Vector3<f64>,
+    h: Matrix3<f64>,
+    youngs: f64,
+    density: f64,
+    wave_speed: f64,
 }
