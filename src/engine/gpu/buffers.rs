@@ -121,7 +121,7 @@ impl Buffers {
         }
         let origin = bbox_centre(&scene.x0);
         let mut body_table = Vec::new();
-        let mut rows: Vec<[f32; 4]> = Vec::new();
+        let mut rows: Vec<glam::Vec4> = Vec::new();
         if let Some(spec) = &scene.loading {
             if scene.bodies.len() > MAX_BODIES {
                 return Err(format!("scene {}: the gpu loading pass takes at most {MAX_BODIES} bodies, not {}", scene.name, scene.bodies.len()));

@@ -317,11 +317,11 @@ pub fn body_t_room(scene: &Scene, body: &Body) -> f64 {
 
 /// A row of the `current_rows` buffer: `(t hi, t lo, I1, I2)` of `CurrentTable`, the time compensated so
 /// that the shader's `t - t_k` is exact near the row.
-pub fn table_rows(tab: &CurrentTable) -> Vec<[f32; 4]> {
+pub fn table_rows(tab: &CurrentTable) -> Vec<glam::Vec4> {
     (0..tab.t.len())
         .map(|k| {
             let t = split(tab.t[k]);
-            [t[0], t[1], tab.i1[k] as f32, tab.i2[k] as f32]
+            glam::Vec4::new(t[0], t[1], tab.i1[k] as f32, tab.i2[k] as f32)
         })
         .collect()
 }
@@ -400,6 +400,6 @@ impl GpuBodyState {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BodyForce {
-    pub load: [f32; 4],
-    pub axis: [f32; 4],
+    pub load: glam::Vec4,
+    pub axis: glam::Vec4,
 }

@@ -13,16 +13,17 @@ use crate::physics::kernel::KernelCorrection;
 use crate::physics::kinematics::det_minus_one;
 use crate::scene::Scene;
 
-type V4 = [f32; 4];
+/// One `vec4<f32>` of a WGSL storage buffer.
+type V4 = glam::Vec4;
 
 fn v4(a: &[f64; 3], w: f64) -> V4 {
-    [a[0] as f32, a[1] as f32, a[2] as f32, w as f32]
+    V4::new(a[0] as f32, a[1] as f32, a[2] as f32, w as f32)
 }
 
 /// Row `r` of `F - I` (`identity = 1`) or of `Fdot` (`identity = 0`) from a row-major tensor.
 fn row_minus(t: &[f64; 9], r: usize, identity: f64) -> V4 {
     let d = |c: usize| t[3 * r + c] - if r == c { identity } else { 0.0 };
-    [d(0) as f32, d(1) as f32, d(2) as f32, 0.0]
+    V4::new(d(0) as f32, d(1) as f32, d(2) as f32, 0.0)
 }
 
 /// Uploads the evolving state (all of it but `kernel` when `st.kernel` is empty). Returns whether the
@@ -46,7 +47,7 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     });
     up.items(&b.fdot, MAT_ROWS * n, |e| row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0));
     let with_offset = st.f_offset.len() == n;
-    up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { [0.0; 4] });
+    up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
     up.items(&b.stress, STRESS_ROWS * n, |e| {
         let (i, s) = (e / STRESS_ROWS, &st.s[e / STRESS_ROWS]);
         if e % STRESS_ROWS == 0 {
@@ -199,26 +200,26 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
     });
     rb.items(gpu, &b.hdef, MAT_ROWS * n, |e, x: V4| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &h) in x[..3].iter().enumerate() {
+        for (c, &h) in x.to_array()[..3].iter().enumerate() {
             st.f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
         }
     });
     rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &fd) in x[..3].iter().enumerate() {
+        for (c, &fd) in x.to_array()[..3].iter().enumerate() {
             st.fdot[i][3 * r + c] = fd as f64;
         }
     });
     rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &o) in x[..3].iter().enumerate() {
+        for (c, &o) in x.to_array()[..3].iter().enumerate() {
             st.f_offset[i][3 * r + c] = o as f64;
         }
     });
     rb.items(gpu, &b.stress, STRESS_ROWS * n, |e, x: V4| {
         let i = e / STRESS_ROWS;
         if e % STRESS_ROWS == 0 {
-            st.s[i][..4].copy_from_slice(&x.map(|v| v as f64));
+            st.s[i][..4].copy_from_slice(&x.to_array().map(|v| v as f64));
         } else {
             st.s[i][4] = x[0] as f64;
             st.s[i][5] = x[1] as f64;
@@ -248,7 +249,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         let (i, r) = (e / KERN_ROWS, e % KERN_ROWS);
         let k = &mut st.kernel[i];
         if r < 3 {
-            for (c, &l) in x[..3].iter().enumerate() {
+            for (c, &l) in x.to_array()[..3].iter().enumerate() {
                 k.l[(r, c)] = l as f64;
             }
             k.c[r] = x[3] as f64;
