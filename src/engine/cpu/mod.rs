@@ -9,6 +9,7 @@ use rayon::prelude::*;
 mod pairs;
 mod schedule;
 mod stabilisation;
+mod order;
 
 use super::{Engine, Pass, State, STEP_PASSES};
 use pairs::PairKernels;
@@ -22,7 +23,11 @@ use crate::physics::stress::{update_material_point, MaterialPoint};
 use crate::scene::{Renormalisation, Scene};
 
 pub struct CpuEngine {
+    /// The scene the passes run on: the run's scene, or for rings its copy in the engine's own order.
     scene: Arc<Scene>,
+    /// The engine's particle order where it is not the scene's (`order.rs`): states are mapped at `load`
+    /// and `snapshot`.
+    order: Option<order::Order>,
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
     spline: Spline,
@@ -99,10 +104,16 @@ const CHUNK: usize = 256;
 
 impl CpuEngine {
     pub fn new(scene: Arc<Scene>) -> Self {
+        let outer = scene;
+        let (order, scene) = match order::Order::of(&outer) {
+            Some((o, s)) => (Some(o), Arc::new(s)),
+            None => (None, outer.clone()),
+        };
         let youngs = scene.materials.iter().map(|m| m.youngs_modulus()).collect();
         let spline = Spline::new(scene.numerics.h);
         let half = HalfPairs::build(&scene);
         let mut e = CpuEngine {
+            order,
             cache: PairKernels::build(&scene, &half, spline),
             half,
             youngs,
@@ -135,7 +146,7 @@ impl CpuEngine {
             xsph_sums: Vec::new(),
             scene: scene.clone(),
         };
-        e.load(&State::initial(&scene));
+        e.load(&State::initial(&outer));
         e
     }
 
@@ -277,6 +288,14 @@ impl Engine for CpuEngine {
     }
 
     fn load(&mut self, st: &State) {
+        let mapped;
+        let st = match &self.order {
+            Some(o) => {
+                mapped = o.to_engine(st);
+                &mapped
+            }
+            None => st,
+        };
         let sc = self.scene.clone();
         self.step = st.step;
         self.time = st.time;
@@ -341,7 +360,10 @@ impl Engine for CpuEngine {
     }
 
     fn active_pairs(&mut self) -> Vec<u32> {
-        self.active.clone()
+        match &self.order {
+            Some(o) => o.active_to_scene(&self.active),
+            None => self.active.clone(),
+        }
     }
 
     fn snapshot(&mut self) -> State {
@@ -349,7 +371,7 @@ impl Engine for CpuEngine {
         // it and the host copy are never held together.
         (self.deformation_sums, self.forces, self.h_scratch, self.xsph_sums) = Default::default();
         let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
-        State {
+        let st = State {
             step: self.step,
             time: self.time,
             dt: self.dt,
@@ -374,6 +396,10 @@ impl Engine for CpuEngine {
             active: self.active.clone(),
             kernel: self.kernel.clone(),
             loading: self.loading.clone(),
+        };
+        match &self.order {
+            Some(o) => o.to_scene(&st),
+            None => st,
         }
     }
 

@@ -4,9 +4,9 @@
 //! `j` is the term of `i` with the gradient's sign flipped; §3, §4, §12: antisymmetric). So the neighbour
 //! loops run over half pairs `(i, j > i)` and add each term to `i` and to `j`. The particles are cut into
 //! fixed blocks of consecutive indices; a block writes its own particles and the `j`s of its pairs, a set
-//! of index intervals (one interval in a bar, ordered along its length; several in a ring, ordered by
-//! plane, circle and angle, where a block's neighbours lie at its angles in the next circles and planes).
-//! Blocks whose write sets meet get different colours; the colours run one after the other, the blocks of
+//! of index intervals (one in a bar, ordered along its length, and in a ring, which the engine orders by
+//! angle, `order.rs`; two for the ring's blocks next to the angle pi, whose neighbours beyond it have the
+//! lowest indices). Blocks whose write sets meet get different colours; the colours run one after the other, the blocks of
 //! one colour in parallel, each block in index order. Every particle's sum is then added in the same order
 //! whatever the number of threads: results are bit-identical across thread counts.
 
@@ -22,13 +22,8 @@ pub(super) const TO_I: u8 = 1;
 pub(super) const TO_J: u8 = 2;
 
 /// Particles per block: small enough for several blocks per colour, large enough that one rayon task
-/// amortises its scheduling over ~10^4 pairs. A bar's blocks (two cross-sections each) fall into two
-/// colours whatever their size. A ring's write sets are angular slices of the next circles and planes, so
-/// its colours hold few blocks of 256 (7kv: 98 blocks in 18 colours) and uneven shares for the threads;
-/// blocks of `RING_BLOCK` give it more per colour (7kv: 390 in 22). Per scene kind, so that a body of a
-/// batched scene has the blocks of its single scene.
+/// amortises its scheduling over ~10^4 pairs.
 const BLOCK: usize = 256;
-const RING_BLOCK: usize = 64;
 
 /// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours. The
 /// upper particles are not stored again: a row of the scene's CSR is sorted, so the `j > i` of `i` are its
@@ -62,13 +57,9 @@ impl HalfPairs {
         let mut blocks = Vec::new();
         let mut writes = Vec::new();
         assert!(scene.bodies.first().is_some_and(|b| b.range.start == 0) && scene.bodies.last().is_some_and(|b| b.range.end == n), "the bodies cover the particles");
-        let size = match scene.kind {
-            crate::scene::SceneKind::Ring { .. } => RING_BLOCK,
-            _ => BLOCK,
-        };
         for body in &scene.bodies {
-            for start in body.range.clone().step_by(size) {
-                let r = start..(start + size).min(body.range.end);
+            for start in body.range.clone().step_by(BLOCK) {
+                let r = start..(start + BLOCK).min(body.range.end);
                 let set = write_set(pairs, &first, r.clone());
                 blocks.push((r, set.last().map_or(start, |w| w.end)));
                 writes.push(set);
@@ -244,10 +235,12 @@ impl<A> Scatter<'_, A> {
 mod tests {
     use super::{meet, union, write_set, HalfPairs};
 
-    /// No two blocks of one colour write a common index, checked on the exact write sets.
+    /// No two blocks of one colour write a common index, checked on the exact write sets of the scene in
+    /// the cpu engine's order.
     fn check(case: &str, sets: &[&str]) -> HalfPairs {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let scene = crate::config::Config::shipped(case, &sets).unwrap().build_scene();
+        let scene = super::super::order::Order::of(&scene).map_or(scene, |(_, s)| s);
         let h = HalfPairs::build(&scene);
         assert_eq!(h.len() * 2, scene.pairs.len());
         for (c, colour) in h.colours.iter().enumerate() {
@@ -266,9 +259,10 @@ mod tests {
     fn blocks_of_one_colour_never_write_the_same_particle() {
         let bar = check("bar-5k", &[]);
         assert_eq!(bar.colour_count(), 2, "a bar's blocks interleave in two colours");
-        // The ring: ordered by plane, circle and angle, so a block's writes are several intervals.
+        // The ring in the engine's order (by angle): its blocks next to the angle pi also write the lowest
+        // indices, so a few colours more than a bar's.
         let ring = check("7kv", &[]);
-        assert!(ring.colour_count() < ring.blocks.len() / 4, "the ring's blocks should share colours: {}", ring.colour_count());
+        assert!(ring.colour_count() <= 4, "the ring's blocks should share a few colours: {}", ring.colour_count());
     }
 
     #[test]
