@@ -17,7 +17,7 @@ fn main() {
     let mut bandwidth = ringsph::bench::Bandwidth::default();
     for (kind, name) in [(EngineKind::Cpu, "cpu"), (EngineKind::Gpu, "gpu")] {
         println!("== {name} engine ==");
-        match ringsph::bench::throughput(&cfg, kind, steps, &mut bandwidth) {
+        match ringsph::bench::throughput(&cfg, kind, steps, 0.0, &mut bandwidth) {
             Ok((_, report)) => println!("{report}"),
             Err(e) => println!("error: {e}"),
         }

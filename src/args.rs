@@ -84,6 +84,10 @@ pub(crate) enum Command {
         /// Timed steps
         #[arg(long, default_value_t = 50)]
         steps: u64,
+        /// Throughput: advance each case untimed to this simulated time before the timed steps (e.g.
+        /// "10 us": a ring yielding, not its elastic start) [default: 0]
+        #[arg(long, value_name = "TIME")]
+        from: Option<String>,
         /// Throughput: the shipped cases (comma-separated), unless --case or --config names one
         #[arg(long, value_delimiter = ',', default_value = "bar-5k,bar-45k,bar-366k,7kv")]
         cases: Vec<String>,

@@ -34,10 +34,10 @@ fn main() -> ExitCode {
         Some(Command::Bench { mode: Some(BenchMode::Accuracy), out, quick, only, engines, bar_end, .. }) => {
             accuracy(out, quick, &only, &engines, &bar_end)
         }
-        Some(Command::Bench { mode: None, case, steps, cases, out, engines, .. }) => {
+        Some(Command::Bench { mode: None, case, steps, from, cases, out, engines, .. }) => {
             let sub = matches.subcommand_matches("bench");
             let given = |id: &str| sub.and_then(|m| m.value_source(id)) == Some(ValueSource::CommandLine);
-            throughput(&case, steps, &cases, out, if given("engines") { engines } else { vec![case.engine] })
+            throughput(&case, steps, from.as_deref(), &cases, out, if given("engines") { engines } else { vec![case.engine] })
         }
         Some(Command::Calibrate { case, config, set, free, write, start_from_case }) => {
             let prepare = |t: &mut toml::Table| {
@@ -171,10 +171,16 @@ fn main() -> ExitCode {
     }
 }
 
-fn throughput(case: &CaseArgs, steps: u64, cases: &[String], out: Option<PathBuf>, engines: Vec<EngineArg>) -> ExitCode {
+fn throughput(case: &CaseArgs, steps: u64, from: Option<&str>, cases: &[String], out: Option<PathBuf>, engines: Vec<EngineArg>) -> ExitCode {
     if steps == 0 {
         return config_error(ConfigError("--steps = 0: must be positive".into()));
     }
+    let from = match from.map(|t| ringsph::config::units::Dim::Time.parse(t)) {
+        None => 0.0,
+        Some(Ok(t)) if t >= 0.0 => t,
+        Some(Ok(t)) => return config_error(ConfigError(format!("--from = {t:e} s: must not be negative"))),
+        Some(Err(e)) => return config_error(ConfigError(format!("--from: {e}"))),
+    };
     let cfgs = match (&case.case, &case.config) {
         (None, None) => cases.iter().map(|name| Config::shipped(name, &case.set)).collect::<Result<Vec<_>, _>>(),
         _ => load(case, &[]).map(|c| vec![c]),
@@ -186,7 +192,7 @@ fn throughput(case: &CaseArgs, steps: u64, cases: &[String], out: Option<PathBuf
     let command = std::iter::once("ringsph-gpu".to_string()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("bench-{}", utc_stamp())));
     let engines: Vec<EngineKind> = engines.into_iter().map(Into::into).collect();
-    match ringsph::bench::bench(&cfgs, &engines, steps, &out, &command) {
+    match ringsph::bench::bench(&cfgs, &engines, steps, from, &out, &command) {
         Ok(_) => {
             println!("wrote {}", out.join("bench.json").display());
             ExitCode::SUCCESS

@@ -161,7 +161,7 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         let fields = [
             "adapter", "threads", "particles", "pairs", "particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step",
             "copy_bandwidth_bytes_per_s", "bandwidth_fraction", "pass_ms", "passes_run", "passes_skipped", "term_costs",
-            "peak_host_bytes", "device_bytes", "engine_choice",
+            "peak_host_bytes", "device_bytes", "engine_choice", "from_time_s",
         ];
         for f in fields {
             assert!(r.get(f).is_some(), "{e}: no {f}");
@@ -178,5 +178,20 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         assert_eq!(terms, ["xsph", "hourglass", "viscosity"]);
         assert_eq!(r["device_bytes"].as_u64().unwrap() > 0, e == "gpu", "{e}: device bytes {}", r["device_bytes"]);
     }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bench_from_times_the_steps_after_that_time() {
+    let out = scratch("bench-from");
+    let run = cli().arg("bench").args(SMALL).args(["--steps", "2", "--engine", "cpu", "--from", "0.05 us", "--out"]).arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    // 0.05 us rounded up to whole steps (~6 ns each), then the 2 warm-up steps.
+    let t = b["rows"][0]["from_time_s"].as_f64().unwrap();
+    assert!((0.05e-6..0.1e-6).contains(&t), "timed from {t:e} s");
+    let bad = cli().arg("bench").args(SMALL).args(["--steps", "2", "--engine", "cpu", "--from", "5 parsecs", "--out"]).arg(&out).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--from"), "{}", String::from_utf8_lossy(&bad.stderr));
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -17,7 +17,7 @@ use crate::config::Config;
 use crate::engine::cpu::CpuEngine;
 use crate::engine::gpu::GpuEngine;
 use crate::engine::plan::Skipped;
-use crate::engine::{Engine, EngineKind, Pass, STEP_PASSES};
+use crate::engine::{Engine, EngineKind, Pass, State, STEP_PASSES};
 use crate::output::write_atomic;
 use crate::run::{make_engine, speed_and_dilatation};
 use crate::scene::Scene;
@@ -63,6 +63,8 @@ pub struct TermCost {
 pub struct Row {
     pub case: String,
     pub engine: String,
+    /// Simulated time at which the timed steps started (`--from`, then 2 warm-up steps) [s].
+    pub from_time_s: f64,
     /// Why this engine ran (`--engine auto|gpu|cpu`).
     pub engine_choice: String,
     pub adapter: String,
@@ -119,12 +121,15 @@ fn engine_of(name: &str, scene: Arc<Scene>) -> Result<Box<dyn Engine>, String> {
     Ok(if name == "gpu" { Box::new(GpuEngine::new(scene)?) } else { Box::new(CpuEngine::new(scene)) })
 }
 
-fn start(engine: &mut dyn Engine, scene: &Scene) -> Result<(), String> {
+fn start(engine: &mut dyn Engine, scene: &Scene, from: f64) -> Result<(), String> {
     let st = engine.observe();
     let (v_max, j_max) = speed_and_dilatation(&st);
     drop(st);
-    engine.set_dt(scene.stable_dt(v_max, j_max));
-    engine.advance(2)?; // warm-up (pipelines, caches)
+    let dt = scene.stable_dt(v_max, j_max);
+    engine.set_dt(dt);
+    // Untimed to `from` (at the start's dt), then a warm-up (pipelines, caches).
+    engine.advance((from / dt).ceil() as u64)?;
+    engine.advance(2)?;
     engine.finish();
     Ok(())
 }
@@ -168,12 +173,13 @@ fn pass_name(p: Pass) -> String {
 
 /// One case on one engine: `steps` timed steps, then each pass `steps / 4` times, then the pair terms.
 /// Returns the row and its printed table.
-pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Bandwidth) -> Result<(Row, String), String> {
+pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwidth: &mut Bandwidth) -> Result<(Row, String), String> {
     hardware::reset_peak_rss();
     let t0 = Instant::now();
     let scene = Arc::new(cfg.build_scene());
     let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true);
-    start(&mut *engine, &scene)?;
+    start(&mut *engine, &scene, from)?;
+    let from_time_s = engine.observe().time;
     let setup_s = t0.elapsed().as_secs_f64();
     let t = Instant::now();
     engine.advance(steps)?;
@@ -185,6 +191,9 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
         [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
     let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(p, ms)| PassTime { pass: pass_name(p), ms }).collect());
     let peak_host_bytes = peak_rss().unwrap_or(0);
+    // With --from, the toggled engines below time their pass at this case's state (after the timed steps;
+    // taken after the peak memory so as not to count in it).
+    let at_case = if from > 0.0 { engine.snapshot() } else { State::default() };
     let device_bytes = engine.device_bytes().unwrap_or(0);
     let plan = engine.passes(&scene);
     let name = engine.name();
@@ -203,7 +212,10 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
         let (other, pass, on) = toggled(&scene, term);
         let other = Arc::new(other);
         let mut e = engine_of(name, other.clone())?;
-        start(&mut *e, &other)?;
+        start(&mut *e, &other, 0.0)?;
+        if from > 0.0 {
+            e.load(&at_case); // the same particles and pairs
+        }
         let (case_ms, other_ms) = (ms_of(pass), time_pass(&mut *e, pass, reps));
         let (pass_ms_on, pass_ms_off) = if on { (case_ms, other_ms) } else { (other_ms, case_ms) };
         term_costs.push(TermCost { term: term.into(), pass: pass_name(pass), on_in_case: on, pass_ms_on, pass_ms_off, saves_ms_per_step: pass_ms_on - pass_ms_off });
@@ -214,6 +226,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, bandwidth: &mut Ba
     let row = Row {
         case: cfg.case.clone(),
         engine: name.to_string(),
+        from_time_s,
         engine_choice,
         adapter,
         threads: if name == "cpu" { rayon::current_num_threads() } else { 1 },
@@ -252,6 +265,7 @@ fn table(r: &Row) -> String {
     let _ = writeln!(out, "case {}  engine {}  adapter {}", r.case, r.engine, r.adapter);
     let _ = writeln!(out, "engine choice: {}", r.engine_choice);
     let _ = writeln!(out, "particles {}  pairs {}  (setup {:.2} s)", r.particles, r.pairs, r.setup_s);
+    let _ = writeln!(out, "from t = {:.3} us:", r.from_time_s * 1e6);
     let _ = writeln!(out, "{} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", r.steps, r.wall_s, r.particle_steps_per_s, r.pair_interactions_per_s);
     let _ = writeln!(
         out,
@@ -308,14 +322,14 @@ impl Bandwidth {
 }
 
 /// Every case on every engine; prints each table as it is done and writes `out/bench.json` at the end.
-pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, out: &Path, command: &str) -> Result<BenchFile, String> {
+pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, from: f64, out: &Path, command: &str) -> Result<BenchFile, String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
     std::fs::create_dir_all(out).map_err(io)?;
     let mut bandwidth = Bandwidth::default();
     let mut rows = Vec::new();
     for cfg in cases {
         for &kind in engines {
-            let (row, text) = throughput(cfg, kind, steps, &mut bandwidth)?;
+            let (row, text) = throughput(cfg, kind, steps, from, &mut bandwidth)?;
             println!("{text}");
             rows.push(row);
         }
