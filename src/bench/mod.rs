@@ -121,17 +121,19 @@ fn engine_of(name: &str, scene: Arc<Scene>) -> Result<Box<dyn Engine>, String> {
     Ok(if name == "gpu" { Box::new(GpuEngine::new(scene)?) } else { Box::new(CpuEngine::new(scene)) })
 }
 
-fn start(engine: &mut dyn Engine, scene: &Scene, from: f64) -> Result<(), String> {
+/// Sets the stable dt, advances untimed to `from` (at that dt), then 2 warm-up steps (pipelines, caches);
+/// returns the simulated time reached.
+fn start(engine: &mut dyn Engine, scene: &Scene, from: f64) -> Result<f64, String> {
     let st = engine.observe();
     let (v_max, j_max) = speed_and_dilatation(&st);
+    let t0 = st.time;
     drop(st);
     let dt = scene.stable_dt(v_max, j_max);
     engine.set_dt(dt);
-    // Untimed to `from` (at the start's dt), then a warm-up (pipelines, caches).
-    engine.advance((from / dt).ceil() as u64)?;
-    engine.advance(2)?;
+    let steps = (from / dt).ceil() as u64 + 2;
+    engine.advance(steps)?;
     engine.finish();
-    Ok(())
+    Ok(t0 + steps as f64 * dt)
 }
 
 /// Mean time of `reps` runs of `pass` [ms].
@@ -178,8 +180,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let t0 = Instant::now();
     let scene = Arc::new(cfg.build_scene());
     let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true);
-    start(&mut *engine, &scene, from)?;
-    let from_time_s = engine.observe().time;
+    let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let t = Instant::now();
     engine.advance(steps)?;
@@ -254,9 +255,10 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     Ok((row, text))
 }
 
-/// Steps of the timestamp-query timing (`GpuEngine::pass_device_ms` of `steps / 4`, at most 64).
+/// Steps of the timestamp-query timing (`GpuEngine::pass_device_ms` of `steps / 4`, at most
+/// [`MAX_TIMED_STEPS`](crate::engine::gpu::MAX_TIMED_STEPS)).
 fn reps_timed(steps: u64) -> u64 {
-    (steps / 4).clamp(1, 64)
+    (steps / 4).clamp(1, crate::engine::gpu::MAX_TIMED_STEPS)
 }
 
 /// The printed table of a row.

@@ -95,28 +95,26 @@ impl Order {
 
     /// A state of the scene in engine order.
     pub(super) fn to_engine(&self, st: &State) -> State {
-        self.map(st, &self.to_scene, |active| {
-            let mut out = vec![0u32; active.len()];
-            for (k, &e) in self.pair_to_engine.iter().enumerate() {
-                if active[k >> 5] >> (k & 31) & 1 == 1 {
-                    out[e as usize >> 5] |= 1 << (e & 31);
-                }
-            }
-            out
-        })
+        self.map(st, &self.to_scene, |active| self.bits(active, true))
     }
 
     /// A state of the engine in scene order.
     pub(super) fn to_scene(&self, st: &State) -> State {
-        self.map(st, &self.to_engine, |active| self.active_to_scene(active))
+        self.map(st, &self.to_engine, |active| self.bits(active, false))
     }
 
     /// The engine's pair bits in scene order.
     pub(super) fn active_to_scene(&self, active: &[u32]) -> Vec<u32> {
+        self.bits(active, false)
+    }
+
+    /// Pair bits (`State::active`) carried from scene order to engine order (`to_engine`) or back.
+    fn bits(&self, active: &[u32], to_engine: bool) -> Vec<u32> {
         let mut out = vec![0u32; active.len()];
         for (k, &e) in self.pair_to_engine.iter().enumerate() {
-            if active[e as usize >> 5] >> (e & 31) & 1 == 1 {
-                out[k >> 5] |= 1 << (k & 31);
+            let (from, to) = if to_engine { (k, e as usize) } else { (e as usize, k) };
+            if active[from >> 5] >> (from & 31) & 1 == 1 {
+                out[to >> 5] |= 1 << (to & 31);
             }
         }
         out

@@ -111,7 +111,7 @@ impl HalfPairs {
     /// the scene's CSR these half pairs were built from.
     #[inline(always)]
     pub(super) fn js<'a>(&self, pairs: &'a Pairs, i: usize) -> &'a [u32] {
-        &pairs.neighbours[self.first[i] as usize..pairs.offsets[i + 1] as usize]
+        tail(pairs, &self.first, i)
     }
 
     /// Clears in `activity` the end of the scene's pair `(i, j)`, removed by the fracture pass.
@@ -149,10 +149,16 @@ impl HalfPairs {
     }
 }
 
+/// The neighbours of `i` above it: the tail of its sorted row in `pairs`, from `first[i]` on.
+#[inline(always)]
+fn tail<'a>(pairs: &'a Pairs, first: &[u32], i: usize) -> &'a [u32] {
+    &pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize]
+}
+
 /// The indices the block `r` writes: its particles and the upper ends of their half pairs (each row's tail
 /// from `first[i]`), as sorted disjoint intervals.
 fn write_set(pairs: &Pairs, first: &[u32], r: Range<usize>) -> Vec<Range<usize>> {
-    let mut js: Vec<u32> = r.clone().flat_map(|i| pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize].iter().copied()).collect();
+    let mut js: Vec<u32> = r.clone().flat_map(|i| tail(pairs, first, i).iter().copied()).collect();
     js.extend(r.start as u32..r.end as u32);
     js.sort_unstable();
     js.dedup();

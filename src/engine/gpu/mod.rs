@@ -13,6 +13,7 @@ pub mod layout;
 pub mod passes;
 pub mod shaders;
 mod timing;
+pub use timing::MAX_TIMED_STEPS;
 pub mod transfer;
 
 use std::sync::Arc;

@@ -7,7 +7,7 @@ use super::GpuEngine;
 use crate::engine::{Pass, STEP_PASSES};
 
 /// Steps timed at most (2 queries per pass and step, within wgpu's 4,096 per query set).
-const MAX_TIMED_STEPS: u64 = 64;
+pub const MAX_TIMED_STEPS: u64 = 64;
 
 impl GpuEngine {
     /// Advances `steps` steps (at most [`MAX_TIMED_STEPS`]) with a timestamp around every pass; the mean
