@@ -123,10 +123,10 @@ pub(crate) struct RunState {
 impl RunState {
     /// The bookkeeping of a run of `cfg` starting from `state` at `dt`, its fracture watch checking every
     /// `check` steps from `failures` failed particles (`Engine::check_every`, `Engine::failures`).
-    fn start(cfg: &Config, scene: &Scene, state: &State, dt: f64, check: u64, failures: u64) -> RunState {
+    fn start(cfg: &Config, scene: &Scene, state: &State, dt: f64, check: u64, failures: u64, out: &std::path::Path) -> std::io::Result<RunState> {
         let every = ((cfg.output_interval / dt).round() as u64).max(1);
         let chunk = if cfg.dt_update_every > 0 { every.min(cfg.dt_update_every) } else { every };
-        RunState {
+        Ok(RunState {
             intact: crate::analysis::fracture::fragments(scene, &state.active, 0.01),
             chunk,
             dt,
@@ -136,7 +136,7 @@ impl RunState {
             rows: Vec::new(),
             ep_rows: Vec::new(),
             ledger: EnergyLedger::default(),
-            failure_log: FailureLog::default(),
+            failure_log: FailureLog::new(out)?,
             watch: FractureWatch { check, failures, first: None, on: scene.model.damage },
             at_measure: None,
             measured: None,
@@ -145,7 +145,7 @@ impl RunState {
             failed_particles: 0,
             wall: 0.0,
             recorded: Mark::default(),
-        }
+        })
     }
 
     /// The row of the initial `state`, which starts series.csv (it grows row by row; rings: without the
@@ -153,7 +153,7 @@ impl RunState {
     fn first_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, out: &std::path::Path) -> std::io::Result<(Series, Recorder)> {
         let header = SeriesRow::header(scene);
         let mut series = Series::create(out, &header)?;
-        self.row(scene, state, bins);
+        self.row(scene, state, bins)?;
         series.row(&self.rows[0])?;
         let mut recorder = Recorder::create(out, scene, cfg.frame_every, &header)?;
         recorder.series(&self.rows[0])?;
@@ -165,7 +165,7 @@ impl RunState {
     /// row's step set; `Some` where the energy residual says the run diverged (the state then not recorded).
     fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
         self.next_row = self.done + self.chunk;
-        let residual = self.row(scene, state, bins);
+        let residual = self.row(scene, state, bins)?;
         series.row(self.rows.last().unwrap())?;
         recorder.series(self.rows.last().unwrap())?;
         if let Some(d) = check_energy(scene, state, residual, cfg.max_energy_residual) {
@@ -177,17 +177,17 @@ impl RunState {
 
     /// The output row of `state`: appended to the rows, the failure history and (rings) the ep rows.
     /// Returns the row's energy residual.
-    fn row(&mut self, scene: &Scene, state: &State, bins: &necks::Bins) -> f64 {
+    fn row(&mut self, scene: &Scene, state: &State, bins: &necks::Bins) -> std::io::Result<f64> {
         let row = series_row(scene, state, self.intact);
         let residual = self.ledger.add(&row);
         self.rows.push(row.values(scene, residual));
-        self.failure_log.output_row(state);
+        self.failure_log.output_row(state)?;
         self.max_temperature = state.temp.iter().copied().fold(self.max_temperature, f64::max);
         if matches!(scene.kind, SceneKind::Ring { .. }) {
             self.ep_rows.push((state.time, necks::profile(scene, state, bins).ep_mean));
         }
         (self.fragments, self.failed_particles) = (row.fragments, row.failed_particles);
-        residual
+        Ok(residual)
     }
 
     /// Rings: the means at the last stop before 40 us, and at the first after it the interpolated measurement.
@@ -248,7 +248,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             let (v_max, j_max) = speed_and_dilatation(&state);
             let dt = scene.stable_dt(v_max, j_max);
             engine.set_dt(dt);
-            let mut rs = RunState::start(cfg, &scene, &state, dt, engine.check_every(), engine.failures());
+            let mut rs = RunState::start(cfg, &scene, &state, dt, engine.check_every(), engine.failures(), &opts.out).map_err(io)?;
             let (series, recorder) = rs.first_row(cfg, &scene, &state, &bins, &opts.out).map_err(io)?;
             (rs, state, series, recorder)
         }
@@ -262,7 +262,9 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             let series = Series::resume(&opts.out, &header, &ck.run.rows).map_err(io)?;
             // run.mcap, frames/ and run.pvd keep what was recorded up to the checkpoint.
             let recorder = Recorder::resume(&opts.out, &scene, cfg.frame_every, &header, ck.run.recorded, &ck.state).map_err(io)?;
-            (ck.run, ck.state, series, recorder)
+            let mut rs = ck.run;
+            rs.failure_log.attach(&opts.out).map_err(io)?;
+            (rs, ck.state, series, recorder)
         }
     };
     let wall0 = rs.wall;
@@ -391,7 +393,7 @@ impl FractureWatch {
             (0..k).for_each(|_| t += dt);
             let f = engine.failures();
             if f != self.failures {
-                log.failed(scene, t, step0 + done, self.failures, f, || engine.observe());
+                log.failed(scene, t, step0 + done, self.failures, f, || engine.observe()).map_err(|e| format!("the failure history ({} in the run directory): {e}", crate::output::failures::SPOOL))?;
                 self.failures = f;
                 if self.first.is_none() {
                     let cuts = crate::analysis::fracture::cut_sections(scene, &engine.active_pairs());

@@ -1,7 +1,8 @@
 //! Host memory of the engines' cheap queries and of `observe` (issue 9, item 8), measured by a counting global
 //! allocator (this test binary's own): the queries the end of a run makes (`loading`, `kernel_fallbacks`,
-//! `failures`, `passes`) must not build a host copy of the state, and the cpu engine's `observe` must release
-//! its neighbour loops' scratch, so that the two are never held together.
+//! `failures`, `passes`) must not build a host copy of the state; the cpu engine keeps no neighbour-loop
+//! scratch between steps, and its `observe` copies neither `Fdot` nor the kernels and releases `Q`, `q`;
+//! the failure history is spooled to the run directory.
 
 mod common;
 
@@ -10,6 +11,7 @@ use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, State};
+use ringsph::output::failures::{FailureLog, SPOOL};
 
 struct Counting;
 
@@ -47,7 +49,7 @@ fn peak_extra<T>(f: impl FnOnce() -> T) -> (T, usize) {
 /// The heap bytes of a state's per-particle and per-pair arrays.
 fn state_bytes(st: &State) -> usize {
     let n = st.len();
-    n * (3 * 24 + 3 * 72 + 48 + 11 * 8 + 1) + st.active.len() * 4
+    n * (3 * 24 + 2 * 72 + 48 + 11 * 8 + 1) + st.fdot.len() * 72 + st.active.len() * 4
 }
 
 /// The queries the end of a run makes allocate well under a tenth of a host copy of the state.
@@ -69,7 +71,7 @@ fn queries_copy_no_state_and_observe_releases_the_scratch() {
     let scene = common::arc(common::small_bar(8.0, &["kernel.mode=corrected", "numerics.hourglass=0.1"]));
     let n = scene.len();
     let mut cpu = CpuEngine::new(scene.clone());
-    let st = cpu.observe();
+    let st = cpu.snapshot();
     let state = state_bytes(&st);
     assert!(state > 400 * n, "a state of {n} particles should be ~0.4 kB each, not {state} bytes");
     cpu.set_dt(scene.stable_dt(0.0, 1.0));
@@ -77,29 +79,47 @@ fn queries_copy_no_state_and_observe_releases_the_scratch() {
     cpu.advance(1).unwrap();
     check_queries(&mut cpu, &scene, state);
 
-    // The first observe releases the scratch of the first step; the next step allocates it again.
+    // A step keeps no scratch: each neighbour loop's sums are its pass's own (the deformation pass's are
+    // 192 bytes a particle), allocated while the pass runs and freed at its end.
     drop(cpu.observe());
-    let (_, _) = peak_extra(|| cpu.advance(1).unwrap());
-    let before = LIVE.load(Relaxed);
     cpu.advance(1).unwrap();
+    let before = LIVE.load(Relaxed);
+    let (_, during) = peak_extra(|| cpu.advance(1).unwrap());
     assert_eq!(LIVE.load(Relaxed), before, "a step after a step allocates nothing that stays");
-    let scratch = {
-        drop(cpu.observe());
-        let a0 = LIVE.load(Relaxed);
-        cpu.advance(1).unwrap();
-        LIVE.load(Relaxed) - a0
-    };
-    assert!(scratch > 200 * n, "the neighbour loops' scratch of {n} particles is ~0.3 kB each, here {scratch} bytes");
+    assert!(during > 150 * n, "the deformation pass's sums of {n} particles are ~0.2 kB each, the step's peak was {during} bytes");
+    // observe copies neither Fdot nor the kernels, and releases Q, q (96 bytes a particle) while its copy
+    // lives: the heap grows by less than the copy.
     let a1 = LIVE.load(Relaxed);
     let (st, peak) = peak_extra(|| cpu.observe());
     let grown = LIVE.load(Relaxed) as isize - a1 as isize;
-    println!("cpu: {n} particles, state {state} B, scratch {scratch} B, observe grew the heap by {grown} B (peak {peak} B)");
-    assert!(grown < (state - scratch / 2) as isize, "observe kept the scratch: the heap grew by {grown} bytes, a state is {state}, the scratch {scratch}");
+    let copy = state_bytes(&st);
+    println!("cpu: {n} particles, a step's peak scratch {during} B, observation {copy} B, observe grew the heap by {grown} B (peak {peak} B)");
+    assert!(st.fdot.is_empty() && st.kernel.is_empty(), "an observation carries no Fdot and no kernels");
+    assert!(grown <= (copy - 90 * n) as isize, "observe kept Q and q: the heap grew by {grown} bytes, the copy is {copy}");
     drop(st);
+    // The next step forms Q, q and Fdot again.
+    cpu.advance(1).unwrap();
 
     if let Some(mut gpu) = common::gpu_engine(&scene) {
         gpu.set_dt(scene.stable_dt(0.0, 1.0));
         gpu.advance(1).unwrap();
         check_queries(&mut gpu, &scene, state);
     }
+
+    // The failure history (first_failure.csv) is spooled to the run directory, not held: 20 output rows of
+    // 20 bytes a particle leave the heap as it was, give or take the row times.
+    let dir = common::scratch("memory-history");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut log = FailureLog::new(&dir).unwrap();
+    let st = cpu.observe();
+    log.output_row(&st).unwrap();
+    let before = LIVE.load(Relaxed);
+    for _ in 0..20 {
+        log.output_row(&st).unwrap();
+    }
+    let grown = LIVE.load(Relaxed) as isize - before as isize;
+    assert!(grown < (20 * n) as isize, "20 history rows of {n} particles kept {grown} bytes in memory (a row is {} bytes)", 20 * n);
+    assert_eq!(std::fs::metadata(dir.join(SPOOL)).unwrap().len() as usize, 21 * 20 * n, "the spool holds the 21 rows");
+    log.write(&dir).unwrap();
+    assert!(!dir.join(SPOOL).exists(), "the spool is removed with the run's outputs");
 }

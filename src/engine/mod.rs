@@ -57,10 +57,12 @@ pub struct State {
     pub acc: Vec<[f64; 3]>,
     /// Deformation gradient `F`.
     pub f: Vec<[f64; 9]>,
-    /// Its rate `Fdot` [1/s].
+    /// Its rate `Fdot` [1/s]. Empty in an observation (`Engine::observe`): the next deformation pass forms it.
     pub fdot: Vec<[f64; 9]>,
     /// The offset `F_off` in `F = I + H + F_off` (`numerics.renormalisation = "continuous"`, SPEC §12):
-    /// the sum of the jumps `H_old - H_new` of the particle's renormalisations; zero otherwise.
+    /// the sum of the jumps `H_old - H_new` of the particle's renormalisations; zero otherwise. Empty where
+    /// it is zero for every particle (the cpu engine before its first such renormalisation): loads read it
+    /// as zero.
     pub f_offset: Vec<[f64; 9]>,
     /// Deviatoric Cauchy stress [Pa].
     pub s: Vec<[f64; 6]>,
@@ -175,8 +177,9 @@ pub trait Engine {
     fn load(&mut self, state: &State);
     /// A host copy of the whole state.
     fn snapshot(&mut self) -> State;
-    /// A host copy for measurements: the whole state but `kernel`, which is derived from `active` and
-    /// left empty where the engine can skip it (the 366k bar's kernels are 40 MB of host memory).
+    /// A host copy for measurements and checkpoints: the whole state but `kernel`, which is derived from
+    /// `active`, and `fdot`, which the next step forms; both are left empty where the engine can skip them
+    /// (at 366k, 40 MB and 26 MB of host memory). Loading an observation continues the run exactly.
     fn observe(&mut self) -> State {
         self.snapshot()
     }

@@ -141,6 +141,7 @@ impl Recorder {
     /// Once an output row's state has passed the divergence checks: a frame if one is due, else kept as
     /// the last good frame for [`Recorder::finish`].
     pub fn good(&mut self, scene: &Scene, st: &State) -> io::Result<()> {
+        self.last_good = None; // one frame at a time (the 366k bar's is 12 MB)
         let frame = Frame::new(scene, st);
         if self.clock.due(st.time) {
             self.last_good = None;

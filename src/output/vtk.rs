@@ -3,28 +3,28 @@
 //! listing every frame with its simulated time [s] as its timestep. Every file is written atomically.
 
 use std::fmt::Write as _;
-use std::io;
+use std::io::{self, Write};
 use std::path::Path;
 
-use base64::Engine as _;
 
 use super::frames::{Frame, FIELDS};
-use super::write_atomic;
+use super::{write_atomic, write_atomic_with};
 
 /// The VTK cell type of a single point.
 const VTK_VERTEX: u8 = 1;
 
-/// One `<DataArray>` of binary data: base64 of the byte count (UInt32) followed by the bytes.
-fn data_array(xml: &mut String, kind: &str, name: &str, components: usize, bytes: &[u8]) {
-    let mut block = Vec::with_capacity(4 + bytes.len());
-    block.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
-    block.extend_from_slice(bytes);
+/// One `<DataArray>` of binary data: base64 of the byte count (UInt32) followed by the bytes, encoded as it
+/// is written (the 366k bar's frame is 20 MB of text: never held whole).
+fn data_array(w: &mut impl Write, kind: &str, name: &str, components: usize, bytes: &[u8]) -> io::Result<()> {
     let name = if name.is_empty() { String::new() } else { format!(" Name=\"{name}\"") };
-    let _ = writeln!(
-        xml,
-        "        <DataArray type=\"{kind}\"{name} NumberOfComponents=\"{components}\" format=\"binary\">{}</DataArray>",
-        base64::engine::general_purpose::STANDARD.encode(&block)
-    );
+    write!(w, "        <DataArray type=\"{kind}\"{name} NumberOfComponents=\"{components}\" format=\"binary\">")?;
+    {
+        let mut b64 = base64::write::EncoderWriter::new(&mut *w, &base64::engine::general_purpose::STANDARD);
+        b64.write_all(&(bytes.len() as u32).to_le_bytes())?;
+        b64.write_all(bytes)?;
+        b64.finish()?;
+    }
+    writeln!(w, "</DataArray>")
 }
 
 fn le_f32(values: impl Iterator<Item = f32>) -> Vec<u8> {
@@ -35,32 +35,38 @@ fn le_i32(values: impl Iterator<Item = i32>) -> Vec<u8> {
     values.flat_map(i32::to_le_bytes).collect()
 }
 
-/// The VTU text of a frame: points, one vertex cell per point, and [`FIELDS`] as point data (Float32).
-pub fn vtu(frame: &Frame) -> String {
+/// Writes the VTU text of a frame to `w`: points, one vertex cell per point, and [`FIELDS`] as point data
+/// (Float32).
+pub fn write_vtu_to(w: &mut impl Write, frame: &Frame) -> io::Result<()> {
     let n = frame.points.len();
-    let mut xml = String::new();
-    xml.push_str("<?xml version=\"1.0\"?>\n");
-    xml.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n");
-    xml.push_str("  <UnstructuredGrid>\n");
-    let _ = writeln!(xml, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
-    xml.push_str("      <Points>\n");
-    data_array(&mut xml, "Float32", "Points", 3, &le_f32(frame.points.iter().flat_map(|p| [p[0], p[1], p[2]])));
-    xml.push_str("      </Points>\n      <Cells>\n");
-    data_array(&mut xml, "Int32", "connectivity", 1, &le_i32(0..n as i32));
-    data_array(&mut xml, "Int32", "offsets", 1, &le_i32(1..=n as i32));
-    data_array(&mut xml, "UInt8", "types", 1, &vec![VTK_VERTEX; n]);
-    xml.push_str("      </Cells>\n");
-    let _ = writeln!(xml, "      <PointData Scalars=\"{}\">", FIELDS[0]);
+    w.write_all(b"<?xml version=\"1.0\"?>\n")?;
+    w.write_all(b"<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n")?;
+    w.write_all(b"  <UnstructuredGrid>\n")?;
+    writeln!(w, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">")?;
+    w.write_all(b"      <Points>\n")?;
+    data_array(w, "Float32", "Points", 3, &le_f32(frame.points.iter().flat_map(|p| [p[0], p[1], p[2]])))?;
+    w.write_all(b"      </Points>\n      <Cells>\n")?;
+    data_array(w, "Int32", "connectivity", 1, &le_i32(0..n as i32))?;
+    data_array(w, "Int32", "offsets", 1, &le_i32(1..=n as i32))?;
+    data_array(w, "UInt8", "types", 1, &vec![VTK_VERTEX; n])?;
+    w.write_all(b"      </Cells>\n")?;
+    writeln!(w, "      <PointData Scalars=\"{}\">", FIELDS[0])?;
     for (k, name) in FIELDS.iter().enumerate() {
-        data_array(&mut xml, "Float32", name, 1, &le_f32(frame.points.iter().map(|p| p[3 + k])));
+        data_array(w, "Float32", name, 1, &le_f32(frame.points.iter().map(|p| p[3 + k])))?;
     }
-    xml.push_str("      </PointData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-    xml
+    w.write_all(b"      </PointData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n")
 }
 
-/// Writes `dir/name` as the VTU of `frame`.
+/// The VTU text of a frame ([`write_vtu_to`]).
+pub fn vtu(frame: &Frame) -> String {
+    let mut out = Vec::new();
+    write_vtu_to(&mut out, frame).expect("writing to memory");
+    String::from_utf8(out).expect("VTU text is ASCII")
+}
+
+/// Writes `dir/name` as the VTU of `frame`, streamed into the file.
 pub fn write_vtu(dir: &Path, name: &str, frame: &Frame) -> io::Result<()> {
-    write_atomic(dir, name, vtu(frame).as_bytes())
+    write_atomic_with(dir, name, |w| write_vtu_to(w, frame))
 }
 
 /// Writes `dir/run.pvd` listing `frames` (`(time [s], file name under frames/)`).

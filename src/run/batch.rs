@@ -57,8 +57,8 @@ impl Part {
             v: st.v[r.clone()].to_vec(),
             acc: st.acc[r.clone()].to_vec(),
             f: st.f[r.clone()].to_vec(),
-            fdot: st.fdot[r.clone()].to_vec(),
-            f_offset: st.f_offset[r.clone()].to_vec(),
+            fdot: if st.fdot.is_empty() { Vec::new() } else { st.fdot[r.clone()].to_vec() },
+            f_offset: if st.f_offset.is_empty() { Vec::new() } else { st.f_offset[r.clone()].to_vec() },
             s: st.s[r.clone()].to_vec(),
             p: st.p[r.clone()].to_vec(),
             ep: st.ep[r.clone()].to_vec(),
@@ -141,7 +141,7 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
         (n0, b0) = (particles.end, bodies.end);
         let part = Part { particles, pairs, bodies };
         let sub = part.split(&state);
-        let mut rs = RunState::start(cfg, &scene, &sub, dt, engine.check_every(), 0);
+        let mut rs = RunState::start(cfg, &scene, &sub, dt, engine.check_every(), 0, out).map_err(io)?;
         let bins = necks::bins(&scene);
         let (series, recorder) = rs.first_row(cfg, &scene, &sub, &bins, out).map_err(io)?;
         let m = Member { cfg, out, scene, bins, part, rs, series, recorder, ended: None };
@@ -257,7 +257,7 @@ fn advance(engine: &mut dyn Engine, batched: &Scene, members: &mut [Member], ste
                 continue;
             }
             let sub = m.part.split(&st);
-            m.rs.failure_log.failed(&m.scene, t, step0 + done, w.failures, own, || sub.clone());
+            m.rs.failure_log.failed(&m.scene, t, step0 + done, w.failures, own, || sub.clone()).map_err(|e| format!("{}: {e}", m.out.display()))?;
             w.failures = own;
             if w.first.is_none() {
                 let cuts = crate::analysis::fracture::cut_sections(&m.scene, &sub.active);

@@ -18,7 +18,7 @@ pub use pairs::PAIR_CACHE_BYTES;
 use crate::loading::{body_means, BodyLoad, BodyLoading};
 use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
-use crate::physics::kinematics::{det_minus_one, pk1, GradientSums};
+use crate::physics::kinematics::{det_minus_one, pk1};
 use crate::physics::stress::{update_material_point, MaterialPoint};
 use crate::scene::{Renormalisation, Scene};
 
@@ -42,7 +42,8 @@ pub struct CpuEngine {
     acc: Vec<Vector3<f64>>,
     f: Vec<Matrix3<f64>>,
     fdot: Vec<Matrix3<f64>>,
-    /// `F_off` (State::f_offset): `F = I + H + F_off`.
+    /// `F_off` (State::f_offset): `F = I + H + F_off`; empty while it is zero (no renormalisation has kept
+    /// `F` continuous yet: 26 MB less at 366k).
     f_off: Vec<Matrix3<f64>>,
     mp: Vec<MaterialPoint>,
     /// `Q_i = P_i L_i` and `q_i = P_i c_i`, formed by the stress pass for the force pass.
@@ -62,12 +63,6 @@ pub struct CpuEngine {
     /// Per body: the loading state, and what the loading pass of this step gave the force pass.
     loading: Vec<BodyLoading>,
     body_load: Vec<BodyLoad>,
-    /// Scratch of the neighbour loops, kept across steps: per particle the deformation pass's sums (of `u`
-    /// and `v`), the force pass's internal and stabilisation forces and `F - I`, the XSPH sum.
-    deformation_sums: Vec<[GradientSums; 2]>,
-    forces: Vec<[Vector3<f64>; 2]>,
-    h_scratch: Vec<Matrix3<f64>>,
-    xsph_sums: Vec<Vector3<f64>>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -140,13 +135,13 @@ impl CpuEngine {
             failures: 0,
             loading: vec![],
             body_load: vec![BodyLoad::default(); scene.bodies.len()],
-            deformation_sums: Vec::new(),
-            forces: Vec::new(),
-            h_scratch: Vec::new(),
-            xsph_sums: Vec::new(),
             scene: scene.clone(),
         };
-        e.load(&State::initial(&outer));
+        // Fdot and F_off start at zero, which load gives an observation without them: the 366k bar's engine
+        // is built beside a state 52 MB lighter.
+        let mut st = State::initial(&outer);
+        (st.fdot, st.f_offset) = Default::default();
+        e.load(&st);
         e
     }
 
@@ -203,6 +198,9 @@ impl CpuEngine {
                 // with the old kernel and the current u (the fracture pass follows it with u unchanged);
                 // F_off takes up `H_old - H_new`, so that `I + H_new + F_off` is the F of before.
                 let h_new = self.displacement_gradient(i);
+                if self.f_off.is_empty() {
+                    self.f_off = vec![Matrix3::zeros(); sc.len()];
+                }
                 self.f_off[i] = self.f[i] - Matrix3::identity() - h_new;
             }
             (self.q_mat[i], self.q_vec[i]) = self.stress_products(i);
@@ -232,6 +230,9 @@ impl CpuEngine {
         let sc = &self.scene;
         let (dt, f, fdot, kernel) = (self.dt, &self.f, &self.fdot, &self.kernel);
         let newly = std::sync::Mutex::new(Vec::new());
+        // Released by an observe: every entry is written below.
+        self.q_mat.resize(sc.len(), Matrix3::zeros());
+        self.q_vec.resize(sc.len(), Vector3::zeros());
         self.mp
             .par_iter_mut()
             .zip(self.q_mat.par_iter_mut())
@@ -304,8 +305,9 @@ impl Engine for CpuEngine {
         self.v = st.v.iter().map(v3).collect();
         self.acc = st.acc.iter().map(v3).collect();
         self.f = st.f.iter().map(m3).collect();
-        self.fdot = st.fdot.iter().map(m3).collect();
-        self.f_off = if st.f_offset.len() == st.len() { st.f_offset.iter().map(m3).collect() } else { vec![Matrix3::zeros(); st.len()] };
+        // An observation has no Fdot (Engine::observe): the next deformation pass forms it.
+        self.fdot = if st.fdot.len() == st.len() { st.fdot.iter().map(m3).collect() } else { vec![Matrix3::zeros(); st.len()] };
+        self.f_off = if st.f_offset.len() == st.len() { st.f_offset.iter().map(m3).collect() } else { Vec::new() };
         self.mp = (0..st.len())
             .map(|i| MaterialPoint {
                 s: sym_in(&st.s[i]),
@@ -341,9 +343,14 @@ impl Engine for CpuEngine {
     }
 
     fn observe(&mut self) -> State {
+        // Not copied: the kernels (derived from `active`) and `Fdot` (the next deformation pass forms it).
+        // Released while the copy lives: `Q`, `q` (the next stress pass forms them; a force pass that comes
+        // first forms them from the stress). At 366k: 26 MB less in the copy, 35 MB less in the engine.
         let kernel = std::mem::take(&mut self.kernel);
+        let fdot = std::mem::take(&mut self.fdot);
+        (self.q_mat, self.q_vec) = Default::default();
         let st = self.snapshot();
-        self.kernel = kernel;
+        (self.kernel, self.fdot) = (kernel, fdot);
         st
     }
 
@@ -367,9 +374,6 @@ impl Engine for CpuEngine {
     }
 
     fn snapshot(&mut self) -> State {
-        // The neighbour loops' scratch (~0.12 GB at 366k) is rebuilt by the next step: released here so that
-        // it and the host copy are never held together.
-        (self.deformation_sums, self.forces, self.h_scratch, self.xsph_sums) = Default::default();
         let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
         let st = State {
             step: self.step,

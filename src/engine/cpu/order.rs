@@ -130,7 +130,7 @@ impl Order {
             v: permute(&st.v, idx),
             acc: permute(&st.acc, idx),
             f: permute(&st.f, idx),
-            fdot: permute(&st.fdot, idx),
+            fdot: if p(st.fdot.len()) { permute(&st.fdot, idx) } else { st.fdot.clone() },
             f_offset: if p(st.f_offset.len()) { permute(&st.f_offset, idx) } else { st.f_offset.clone() },
             s: permute(&st.s, idx),
             p: permute(&st.p, idx),

@@ -94,9 +94,9 @@ impl CpuEngine {
     pub(super) fn deformation_pass(&mut self) {
         let topo = topology!(self);
         let (u, v, vol) = (&self.u, &self.v, &self.scene.volume);
-        let mut sums = std::mem::take(&mut self.deformation_sums);
-        sums.clear();
-        sums.resize(u.len(), [GradientSums::default(); 2]);
+        // The neighbour loops' scratch is each pass's own, freed at its end: the 366k bar's largest (these sums)
+        // is 70 MB, all of them together 0.12 GB.
+        let mut sums = vec![[GradientSums::default(); 2]; u.len()];
         // The `Wt` sums meet only the `c` of the kernel correction, zero for every particle that the corrected
         // kernel did not fall back from: skipped when no particle has one (their gradient term is 0 anyway).
         let with_w = self.kernel.iter().any(|k| k.c != Vector3::zeros());
@@ -110,32 +110,34 @@ impl CpuEngine {
         let (kernel, mp, f_off) = (&self.kernel, &self.mp, &self.f_off);
         self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, fdot))| {
             if !mp[i].failed {
-                *f = Matrix3::identity() + sums[i][0].gradient(&kernel[i]) + f_off[i];
+                // An empty F_off is zero; adding the zero keeps the arithmetic (and a -0.0) as with a stored one.
+                let off = if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] };
+                *f = Matrix3::identity() + sums[i][0].gradient(&kernel[i]) + off;
                 *fdot = sums[i][1].gradient(&kernel[i]);
             }
         });
-        self.deformation_sums = sums;
     }
 
     /// Force pass (SPEC §3, §4, §12): `a^n` (internal, stabilisation and body forces), then `v^{n+1/2}`,
     /// prescribed velocities, and the work of the body force, the stabilisation forces and the prescribed
     /// velocities. The velocity update follows the force loop (the viscosity reads neighbours' `v^{n-1/2}`).
     pub(super) fn force_pass(&mut self) {
+        if self.q_mat.len() != self.scene.len() {
+            // Released by an observe and no stress pass since: formed from the stress, as a load does.
+            (self.q_mat, self.q_vec) = (0..self.scene.len()).map(|i| self.stress_products(i)).unzip();
+        }
         let topo = topology!(self);
         let sc = &*self.scene;
         let dt = self.dt;
         let (q_mat, q_vec, u, v) = (&self.q_mat, &self.q_vec, &self.u, &self.v);
         let stab = Stabilisation::of(sc, &self.youngs);
         // `H = F - I` per particle for the hourglass term.
-        let mut h = std::mem::take(&mut self.h_scratch);
+        let mut h = Vec::new();
         if stab.on {
-            h.clear();
             h.par_extend(self.f.par_iter().with_min_len(CHUNK).map(|f| f - Matrix3::identity()));
         }
         // Per particle: the internal force and the stabilisation force, both per unit `V_i`.
-        let mut forces = std::mem::take(&mut self.forces);
-        forces.clear();
-        forces.resize(sc.len(), [Vector3::zeros(); 2]);
+        let mut forces = vec![[Vector3::zeros(); 2]; sc.len()];
         // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
         let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
         self.half.run(&mut forces, |acc, block| {
@@ -200,16 +202,13 @@ impl CpuEngine {
                 }
                 *v = v_new;
             });
-        self.forces = forces;
-        self.h_scratch = h;
     }
 
     /// Position pass (SPEC §4): `u += dt v_hat`, `v_hat = v + eps sum (m_j/rho_ij)(v_j - v_i) W_ij`.
     pub(super) fn position_pass(&mut self) {
         let sc = &*self.scene;
         let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
-        let mut sums = std::mem::take(&mut self.xsph_sums);
-        sums.clear();
+        let mut sums = Vec::new();
         if eps > 0.0 {
             let topo = topology!(self);
             let (v, f) = (&self.v, &self.f);
@@ -246,6 +245,5 @@ impl CpuEngine {
             }
             *u += vhat * dt;
         });
-        self.xsph_sums = sums;
     }
 }

@@ -45,7 +45,9 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
         }
         row
     });
-    up.items(&b.fdot, MAT_ROWS * n, |e| row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0));
+    // An observation has no Fdot (Engine::observe): the next deformation pass forms it.
+    let with_fdot = st.fdot.len() == n;
+    up.items(&b.fdot, MAT_ROWS * n, |e| if with_fdot { row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
     let with_offset = st.f_offset.len() == n;
     up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
     up.items(&b.stress, STRESS_ROWS * n, |e| {
@@ -169,7 +171,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         v: vec![[0.0; 3]; n],
         acc: vec![[0.0; 3]; n],
         f: vec![[0.0; 9]; n],
-        fdot: vec![[0.0; 9]; n],
+        fdot: if with_kernel { vec![[0.0; 9]; n] } else { Vec::new() },
         f_offset: vec![[0.0; 9]; n],
         s: vec![[0.0; 6]; n],
         p: vec![0.0; n],
@@ -204,12 +206,14 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
             st.f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
         }
     });
-    rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
-        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &fd) in x.to_array()[..3].iter().enumerate() {
-            st.fdot[i][3 * r + c] = fd as f64;
-        }
-    });
+    if with_kernel {
+        rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
+            let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+            for (c, &fd) in x.to_array()[..3].iter().enumerate() {
+                st.fdot[i][3 * r + c] = fd as f64;
+            }
+        });
+    }
     rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
         for (c, &o) in x.to_array()[..3].iter().enumerate() {
