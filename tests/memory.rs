@@ -79,14 +79,15 @@ fn queries_copy_no_state_and_observe_releases_the_scratch() {
     cpu.advance(1).unwrap();
     check_queries(&mut cpu, &scene, state);
 
-    // A step keeps no scratch: each neighbour loop's sums are its pass's own (the deformation pass's are
-    // 192 bytes a particle), allocated while the pass runs and freed at its end.
+    // A step keeps no scratch: each neighbour loop's is its pass's own, allocated while the pass runs and
+    // freed at its end. The deformation pass sums into F and Fdot themselves (its scratch was 192 bytes a
+    // particle), so the step's peak is the force pass's: forces and F - I, 120 bytes a particle.
     drop(cpu.observe());
     cpu.advance(1).unwrap();
     let before = LIVE.load(Relaxed);
     let (_, during) = peak_extra(|| cpu.advance(1).unwrap());
     assert_eq!(LIVE.load(Relaxed), before, "a step after a step allocates nothing that stays");
-    assert!(during > 150 * n, "the deformation pass's sums of {n} particles are ~0.2 kB each, the step's peak was {during} bytes");
+    assert!(during >= 120 * n && during < 150 * n, "a step's scratch peak should be the force pass's 120 bytes a particle ({n} particles), was {during} bytes");
     // observe copies neither Fdot nor the kernels, and releases Q, q (96 bytes a particle) while its copy
     // lives: the heap grows by less than the copy.
     let a1 = LIVE.load(Relaxed);

@@ -40,8 +40,8 @@ pub struct CpuEngine {
     u: Vec<Vector3<f64>>,
     v: Vec<Vector3<f64>>,
     acc: Vec<Vector3<f64>>,
-    f: Vec<Matrix3<f64>>,
-    fdot: Vec<Matrix3<f64>>,
+    /// `[F, Fdot]` of each particle, side by side: the deformation pass sums into them directly.
+    fd: Vec<[Matrix3<f64>; 2]>,
     /// `F_off` (State::f_offset): `F = I + H + F_off`; empty while it is zero (no renormalisation has kept
     /// `F` continuous yet: 26 MB less at 366k).
     f_off: Vec<Matrix3<f64>>,
@@ -119,8 +119,7 @@ impl CpuEngine {
             u: vec![],
             v: vec![],
             acc: vec![],
-            f: vec![],
-            fdot: vec![],
+            fd: vec![],
             f_off: vec![],
             mp: vec![],
             q_mat: vec![],
@@ -162,13 +161,48 @@ impl CpuEngine {
         self.kernel = (0..self.scene.len()).into_par_iter().with_min_len(CHUNK).map(|i| self.kernel_of(i)).collect();
     }
 
+    /// A host copy of the state in the scene's order; `Fdot` only `with_fdot` ([`Engine::observe`] leaves it out).
+    fn host_copy(&self, with_fdot: bool) -> State {
+        let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let st = State {
+            step: self.step,
+            time: self.time,
+            dt: self.dt,
+            u: self.u.iter().map(o3).collect(),
+            v: self.v.iter().map(o3).collect(),
+            acc: self.acc.iter().map(o3).collect(),
+            f: self.fd.iter().map(|x| m3_out(&x[0])).collect(),
+            fdot: if with_fdot { self.fd.iter().map(|x| m3_out(&x[1])).collect() } else { Vec::new() },
+            f_offset: self.f_off.iter().map(m3_out).collect(),
+            s: self.mp.iter().map(|m| sym_out(&m.s)).collect(),
+            p: self.mp.iter().map(|m| m.p).collect(),
+            ep: self.mp.iter().map(|m| m.ep).collect(),
+            d: self.mp.iter().map(|m| m.d).collect(),
+            temp: self.mp.iter().map(|m| m.temp).collect(),
+            e: self.mp.iter().map(|m| m.e).collect(),
+            wp: self.mp.iter().map(|m| m.wp).collect(),
+            epdot: self.mp.iter().map(|m| m.epdot).collect(),
+            wext: self.wext.clone(),
+            wbody: self.wbody.clone(),
+            wstab: self.wstab.clone(),
+            failed: self.mp.iter().map(|m| m.failed).collect(),
+            active: self.active.clone(),
+            kernel: self.kernel.clone(),
+            loading: self.loading.clone(),
+        };
+        match &self.order {
+            Some(o) => o.to_scene(&st),
+            None => st,
+        }
+    }
+
     /// `Q = P L`, `q = P c` of particle `i` from its current stress and kernel (SPEC §3).
     fn stress_products(&self, i: usize) -> (Matrix3<f64>, Vector3<f64>) {
         if self.mp[i].failed {
             return (Matrix3::zeros(), Vector3::zeros());
         }
-        let h = self.f[i] - Matrix3::identity();
-        let p = pk1(&self.mp[i].cauchy(), &self.f[i], 1.0 + det_minus_one(&h));
+        let h = self.fd[i][0] - Matrix3::identity();
+        let p = pk1(&self.mp[i].cauchy(), &self.fd[i][0], 1.0 + det_minus_one(&h));
         (p * self.kernel[i].l, p * self.kernel[i].c)
     }
 
@@ -201,7 +235,7 @@ impl CpuEngine {
                 if self.f_off.is_empty() {
                     self.f_off = vec![Matrix3::zeros(); sc.len()];
                 }
-                self.f_off[i] = self.f[i] - Matrix3::identity() - h_new;
+                self.f_off[i] = self.fd[i][0] - Matrix3::identity() - h_new;
             }
             (self.q_mat[i], self.q_vec[i]) = self.stress_products(i);
         }
@@ -228,7 +262,7 @@ impl CpuEngine {
     /// Stress pass (SPEC §5, §6, §3): the material update, then `Q = P L`, `q = P c` for the force pass.
     fn stress_pass(&mut self) {
         let sc = &self.scene;
-        let (dt, f, fdot, kernel) = (self.dt, &self.f, &self.fdot, &self.kernel);
+        let (dt, fd, kernel) = (self.dt, &self.fd, &self.kernel);
         let newly = std::sync::Mutex::new(Vec::new());
         // Released by an observe: every entry is written below.
         self.q_mat.resize(sc.len(), Matrix3::zeros());
@@ -240,9 +274,10 @@ impl CpuEngine {
             .enumerate()
             .with_min_len(CHUNK)
             .for_each(|(i, ((mp, qm), qv))| {
-                let h = f[i] - Matrix3::identity();
+                let [f, fdot] = &fd[i];
+                let h = f - Matrix3::identity();
                 let was_failed = mp.failed;
-                *mp = update_material_point(mp, &h, &fdot[i], dt, sc.mat(i), &sc.model, &sc.damage);
+                *mp = update_material_point(mp, &h, fdot, dt, sc.mat(i), &sc.model, &sc.damage);
                 if mp.failed && !was_failed {
                     newly.lock().unwrap().push(i as u32);
                 }
@@ -250,7 +285,7 @@ impl CpuEngine {
                     *qm = Matrix3::zeros();
                     *qv = Vector3::zeros();
                 } else {
-                    let p = pk1(&mp.cauchy(), &f[i], 1.0 + det_minus_one(&h));
+                    let p = pk1(&mp.cauchy(), f, 1.0 + det_minus_one(&h));
                     *qm = p * kernel[i].l;
                     *qv = p * kernel[i].c;
                 }
@@ -304,9 +339,9 @@ impl Engine for CpuEngine {
         self.u = st.u.iter().map(v3).collect();
         self.v = st.v.iter().map(v3).collect();
         self.acc = st.acc.iter().map(v3).collect();
-        self.f = st.f.iter().map(m3).collect();
         // An observation has no Fdot (Engine::observe): the next deformation pass forms it.
-        self.fdot = if st.fdot.len() == st.len() { st.fdot.iter().map(m3).collect() } else { vec![Matrix3::zeros(); st.len()] };
+        let with_fdot = st.fdot.len() == st.len();
+        self.fd = (0..st.len()).map(|i| [m3(&st.f[i]), if with_fdot { m3(&st.fdot[i]) } else { Matrix3::zeros() }]).collect();
         self.f_off = if st.f_offset.len() == st.len() { st.f_offset.iter().map(m3).collect() } else { Vec::new() };
         self.mp = (0..st.len())
             .map(|i| MaterialPoint {
@@ -347,10 +382,9 @@ impl Engine for CpuEngine {
         // Released while the copy lives: `Q`, `q` (the next stress pass forms them; a force pass that comes
         // first forms them from the stress). At 366k: 26 MB less in the copy, 35 MB less in the engine.
         let kernel = std::mem::take(&mut self.kernel);
-        let fdot = std::mem::take(&mut self.fdot);
         (self.q_mat, self.q_vec) = Default::default();
-        let st = self.snapshot();
-        (self.kernel, self.fdot) = (kernel, fdot);
+        let st = self.host_copy(false);
+        self.kernel = kernel;
         st
     }
 
@@ -374,37 +408,7 @@ impl Engine for CpuEngine {
     }
 
     fn snapshot(&mut self) -> State {
-        let o3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
-        let st = State {
-            step: self.step,
-            time: self.time,
-            dt: self.dt,
-            u: self.u.iter().map(o3).collect(),
-            v: self.v.iter().map(o3).collect(),
-            acc: self.acc.iter().map(o3).collect(),
-            f: self.f.iter().map(m3_out).collect(),
-            fdot: self.fdot.iter().map(m3_out).collect(),
-            f_offset: self.f_off.iter().map(m3_out).collect(),
-            s: self.mp.iter().map(|m| sym_out(&m.s)).collect(),
-            p: self.mp.iter().map(|m| m.p).collect(),
-            ep: self.mp.iter().map(|m| m.ep).collect(),
-            d: self.mp.iter().map(|m| m.d).collect(),
-            temp: self.mp.iter().map(|m| m.temp).collect(),
-            e: self.mp.iter().map(|m| m.e).collect(),
-            wp: self.mp.iter().map(|m| m.wp).collect(),
-            epdot: self.mp.iter().map(|m| m.epdot).collect(),
-            wext: self.wext.clone(),
-            wbody: self.wbody.clone(),
-            wstab: self.wstab.clone(),
-            failed: self.mp.iter().map(|m| m.failed).collect(),
-            active: self.active.clone(),
-            kernel: self.kernel.clone(),
-            loading: self.loading.clone(),
-        };
-        match &self.order {
-            Some(o) => o.to_scene(&st),
-            None => st,
-        }
+        self.host_copy(true)
     }
 
     fn set_dt(&mut self, dt: f64) {

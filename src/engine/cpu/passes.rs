@@ -14,27 +14,49 @@ use super::stabilisation::Stabilisation;
 use super::{body_force, v3, CpuEngine, CHUNK};
 use crate::physics::kinematics::{det_minus_one, GradientSums};
 
+/// What the deformation pass sums into per particle, for `u` (slot 0) and `v` (slot 1): `GradientSums`
+/// (with the `Wt` sums), or, where no particle needs those (`W = false`), `F` and `Fdot` themselves.
+trait DeformationSums {
+    /// Slot `k`'s `GradientSums::a`, and its `b` where it has one.
+    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>);
+}
+
+impl DeformationSums for [GradientSums; 2] {
+    #[inline(always)]
+    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>) {
+        let s = &mut self[k];
+        (&mut s.a, Some(&mut s.b))
+    }
+}
+
+impl DeformationSums for [Matrix3<f64>; 2] {
+    #[inline(always)]
+    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>) {
+        (&mut self[k], None)
+    }
+}
+
 /// `GradientSums::add` of the pair `(j, i)` from the pair `(i, j)`'s `df = f_j - f_i` and `gw = gradWt_ij`:
 /// the term with both signs flipped, exactly (`vi` is the volume of the lower particle `i`).
 #[inline(always)]
-fn add_mirrored<const W: bool>(s: &mut GradientSums, df: Vector3<f64>, vi: f64, w: f64, gw: Vector3<f64>) {
+fn add_mirrored<const W: bool>((a, b): (&mut Matrix3<f64>, Option<&mut Vector3<f64>>), df: Vector3<f64>, vi: f64, w: f64, gw: Vector3<f64>) {
     let g = gw * vi;
     for c in 0..3 {
-        let mut col = s.a.column_mut(c);
+        let mut col = a.column_mut(c);
         col += df * g[c];
     }
     if W {
-        s.b -= df * (vi * w);
+        *b.expect("W sums have a Wt part") -= df * (vi * w);
     }
 }
 
 /// The deformation sums of one block's half pairs; `W`: with the `Wt` sums (`GradientSums::b`).
-fn deformation_block<const W: bool>(
+fn deformation_block<const W: bool, A: DeformationSums>(
     topo: &Topology,
     u: &[Vector3<f64>],
     v: &[Vector3<f64>],
     vol: &[f64],
-    acc: &mut Scatter<[GradientSums; 2]>,
+    acc: &mut Scatter<A>,
     block: Range<usize>,
 ) {
     let mut rows = Rows::default();
@@ -50,13 +72,13 @@ fn deformation_block<const W: bool>(
             }
             if p.to_j {
                 let s = acc.at(p.j);
-                add_mirrored::<W>(&mut s[0], du, voli, w, p.g);
-                add_mirrored::<W>(&mut s[1], dv, voli, w, p.g);
+                add_mirrored::<W>(s.slot(0), du, voli, w, p.g);
+                add_mirrored::<W>(s.slot(1), dv, voli, w, p.g);
             }
         }
         let s = acc.at(i);
-        merge(&mut s[0], &su);
-        merge(&mut s[1], &sv);
+        merge(s.slot(0), &su);
+        merge(s.slot(1), &sv);
     }
 }
 
@@ -74,9 +96,12 @@ fn add<const W: bool>(s: &mut GradientSums, df: Vector3<f64>, vj: f64, w: f64, g
     }
 }
 
-fn merge(into: &mut GradientSums, s: &GradientSums) {
-    into.a += s.a;
-    into.b += s.b;
+/// Adds a row's own sums; without a `b` slot, `s.b` is zero (`W = false` never adds to it).
+fn merge((a, b): (&mut Matrix3<f64>, Option<&mut Vector3<f64>>), s: &GradientSums) {
+    *a += s.a;
+    if let Some(b) = b {
+        *b += s.b;
+    }
 }
 
 impl CpuEngine {
@@ -94,28 +119,43 @@ impl CpuEngine {
     pub(super) fn deformation_pass(&mut self) {
         let topo = topology!(self);
         let (u, v, vol) = (&self.u, &self.v, &self.scene.volume);
-        // The neighbour loops' scratch is each pass's own, freed at its end: the 366k bar's largest (these sums)
-        // is 70 MB, all of them together 0.12 GB.
-        let mut sums = vec![[GradientSums::default(); 2]; u.len()];
         // The `Wt` sums meet only the `c` of the kernel correction, zero for every particle that the corrected
         // kernel did not fall back from: skipped when no particle has one (their gradient term is 0 anyway).
         let with_w = self.kernel.iter().any(|k| k.c != Vector3::zeros());
-        self.half.run(&mut sums, |acc, block| {
-            if with_w {
-                deformation_block::<true>(&topo, u, v, vol, acc, block);
-            } else {
-                deformation_block::<false>(&topo, u, v, vol, acc, block);
-            }
-        });
         let (kernel, mp, f_off) = (&self.kernel, &self.mp, &self.f_off);
-        self.f.par_iter_mut().zip(self.fdot.par_iter_mut()).enumerate().with_min_len(CHUNK).for_each(|(i, (f, fdot))| {
-            if !mp[i].failed {
-                // An empty F_off is zero; adding the zero keeps the arithmetic (and a -0.0) as with a stored one.
-                let off = if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] };
-                *f = Matrix3::identity() + sums[i][0].gradient(&kernel[i]) + off;
-                *fdot = sums[i][1].gradient(&kernel[i]);
+        // F = I + H + F_off; an empty F_off is zero (adding the zero keeps the arithmetic, and a -0.0, as
+        // with a stored one). `sums` are the `u` sums of slot 0 and the `v` sums of slot 1.
+        let finish = |i: usize, sums: &GradientSums, fd: &mut [Matrix3<f64>; 2], slot: usize| {
+            let grad = sums.gradient(&kernel[i]);
+            fd[slot] = if slot == 0 { Matrix3::identity() + grad + if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] } } else { grad };
+        };
+        if with_w {
+            // Scratch of the pass's own, freed at its end (192 B a particle: 70 MB at 366k).
+            let mut sums = vec![[GradientSums::default(); 2]; u.len()];
+            self.half.run(&mut sums, |acc, block| deformation_block::<true, _>(&topo, u, v, vol, acc, block));
+            self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
+                if !mp[i].failed {
+                    finish(i, &sums[i][0], fd, 0);
+                    finish(i, &sums[i][1], fd, 1);
+                }
+            });
+        } else {
+            // No scratch: the sums go into F and Fdot themselves, then each particle's are finished in
+            // place. Failed particles keep their F and Fdot (they have no pairs, but their row adds zeros).
+            let kept: Vec<(usize, [Matrix3<f64>; 2])> = (0..mp.len()).filter(|&i| mp[i].failed).map(|i| (i, self.fd[i])).collect();
+            self.fd.par_iter_mut().with_min_len(CHUNK).for_each(|fd| *fd = [Matrix3::zeros(); 2]);
+            self.half.run(&mut self.fd, |acc, block| deformation_block::<false, _>(&topo, u, v, vol, acc, block));
+            self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
+                if !mp[i].failed {
+                    let [a_u, a_v] = *fd;
+                    finish(i, &GradientSums { a: a_u, b: Vector3::zeros() }, fd, 0);
+                    finish(i, &GradientSums { a: a_v, b: Vector3::zeros() }, fd, 1);
+                }
+            });
+            for (i, fd) in kept {
+                self.fd[i] = fd;
             }
-        });
+        }
     }
 
     /// Force pass (SPEC §3, §4, §12): `a^n` (internal, stabilisation and body forces), then `v^{n+1/2}`,
@@ -134,7 +174,7 @@ impl CpuEngine {
         // `H = F - I` per particle for the hourglass term.
         let mut h = Vec::new();
         if stab.on {
-            h.par_extend(self.f.par_iter().with_min_len(CHUNK).map(|f| f - Matrix3::identity()));
+            h.par_extend(self.fd.par_iter().with_min_len(CHUNK).map(|fd| fd[0] - Matrix3::identity()));
         }
         // Per particle: the internal force and the stabilisation force, both per unit `V_i`.
         let mut forces = vec![[Vector3::zeros(); 2]; sc.len()];
@@ -211,11 +251,11 @@ impl CpuEngine {
         let mut sums = Vec::new();
         if eps > 0.0 {
             let topo = topology!(self);
-            let (v, f) = (&self.v, &self.f);
+            let (v, fd) = (&self.v, &self.fd);
             let rho: Vec<f64> = (0..sc.len())
                 .into_par_iter()
                 .with_min_len(CHUNK)
-                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(f[i] - Matrix3::identity()))))
+                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(fd[i][0] - Matrix3::identity()))))
                 .collect();
             sums.resize(sc.len(), Vector3::zeros());
             self.half.run(&mut sums, |acc, block| {
