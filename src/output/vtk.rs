@@ -57,13 +57,6 @@ pub fn write_vtu_to(w: &mut impl Write, frame: &Frame) -> io::Result<()> {
     w.write_all(b"      </PointData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n")
 }
 
-/// The VTU text of a frame ([`write_vtu_to`]).
-pub fn vtu(frame: &Frame) -> String {
-    let mut out = Vec::new();
-    write_vtu_to(&mut out, frame).expect("writing to memory");
-    String::from_utf8(out).expect("VTU text is ASCII")
-}
-
 /// Writes `dir/name` as the VTU of `frame`, streamed into the file.
 pub fn write_vtu(dir: &Path, name: &str, frame: &Frame) -> io::Result<()> {
     write_atomic_with(dir, name, |w| write_vtu_to(w, frame))

@@ -136,8 +136,8 @@ impl CpuEngine {
             body_load: vec![BodyLoad::default(); scene.bodies.len()],
             scene: scene.clone(),
         };
-        // Fdot and F_off start at zero, which load gives an observation without them: the 366k bar's engine
-        // is built beside a state 52 MB lighter.
+        // Fdot and F_off start at zero, which load reads from empty arrays: so F_off stays empty until a
+        // renormalisation needs it (26 MB at 366k).
         let mut st = State::initial(&outer);
         (st.fdot, st.f_offset) = Default::default();
         e.load(&st);

@@ -24,6 +24,15 @@ fn permute<T: Clone>(v: &[T], idx: &[u32]) -> Vec<T> {
     idx.iter().map(|&i| v[i as usize].clone()).collect()
 }
 
+/// [`permute`] of an array that a state may leave empty (`fdot`, `f_offset`, `kernel`): empty stays empty.
+fn permute_held<T: Clone>(v: &[T], idx: &[u32]) -> Vec<T> {
+    if v.len() == idx.len() {
+        permute(v, idx)
+    } else {
+        v.to_vec()
+    }
+}
+
 impl Order {
     /// For a ring scene: each body's particles sorted by angle about the body's axis (ties in scene order),
     /// with the scene so permuted. `None` for other scenes (already in a local order: bars run along their
@@ -121,7 +130,6 @@ impl Order {
     }
 
     fn map(&self, st: &State, idx: &[u32], active: impl Fn(&[u32]) -> Vec<u32>) -> State {
-        let p = |len: usize| len == idx.len();
         State {
             step: st.step,
             time: st.time,
@@ -130,8 +138,8 @@ impl Order {
             v: permute(&st.v, idx),
             acc: permute(&st.acc, idx),
             f: permute(&st.f, idx),
-            fdot: if p(st.fdot.len()) { permute(&st.fdot, idx) } else { st.fdot.clone() },
-            f_offset: if p(st.f_offset.len()) { permute(&st.f_offset, idx) } else { st.f_offset.clone() },
+            fdot: permute_held(&st.fdot, idx),
+            f_offset: permute_held(&st.f_offset, idx),
             s: permute(&st.s, idx),
             p: permute(&st.p, idx),
             ep: permute(&st.ep, idx),
@@ -145,7 +153,7 @@ impl Order {
             wstab: permute(&st.wstab, idx),
             failed: permute(&st.failed, idx),
             active: active(&st.active),
-            kernel: if p(st.kernel.len()) { permute(&st.kernel, idx) } else { st.kernel.clone() },
+            kernel: permute_held(&st.kernel, idx),
             loading: st.loading.clone(),
         }
     }

@@ -123,11 +123,11 @@ impl CpuEngine {
         // kernel did not fall back from: skipped when no particle has one (their gradient term is 0 anyway).
         let with_w = self.kernel.iter().any(|k| k.c != Vector3::zeros());
         let (kernel, mp, f_off) = (&self.kernel, &self.mp, &self.f_off);
-        // F = I + H + F_off; an empty F_off is zero (adding the zero keeps the arithmetic, and a -0.0, as
-        // with a stored one). `sums` are the `u` sums of slot 0 and the `v` sums of slot 1.
-        let finish = |i: usize, sums: &GradientSums, fd: &mut [Matrix3<f64>; 2], slot: usize| {
-            let grad = sums.gradient(&kernel[i]);
-            fd[slot] = if slot == 0 { Matrix3::identity() + grad + if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] } } else { grad };
+        // `[F, Fdot]` from the `u` and `v` sums: F = I + H + F_off, where an empty F_off is zero (adding the
+        // zero keeps the arithmetic, and a -0.0, as with a stored one).
+        let finish = |i: usize, su: &GradientSums, sv: &GradientSums| {
+            let off = if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] };
+            [Matrix3::identity() + su.gradient(&kernel[i]) + off, sv.gradient(&kernel[i])]
         };
         if with_w {
             // Scratch of the pass's own, freed at its end (192 B a particle: 70 MB at 366k).
@@ -135,8 +135,7 @@ impl CpuEngine {
             self.half.run(&mut sums, |acc, block| deformation_block::<true, _>(&topo, u, v, vol, acc, block));
             self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
                 if !mp[i].failed {
-                    finish(i, &sums[i][0], fd, 0);
-                    finish(i, &sums[i][1], fd, 1);
+                    *fd = finish(i, &sums[i][0], &sums[i][1]);
                 }
             });
         } else {
@@ -148,8 +147,7 @@ impl CpuEngine {
             self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
                 if !mp[i].failed {
                     let [a_u, a_v] = *fd;
-                    finish(i, &GradientSums { a: a_u, b: Vector3::zeros() }, fd, 0);
-                    finish(i, &GradientSums { a: a_v, b: Vector3::zeros() }, fd, 1);
+                    *fd = finish(i, &GradientSums { a: a_u, b: Vector3::zeros() }, &GradientSums { a: a_v, b: Vector3::zeros() });
                 }
             });
             for (i, fd) in kept {

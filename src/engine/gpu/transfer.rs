@@ -158,9 +158,9 @@ pub fn download_active(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<u32> {
     active
 }
 
-/// Reads the whole state back (`step`, `time`, `dt` are the engine's); the kernels only `with_kernel`
-/// (else `kernel` is left empty, as `Engine::observe` allows).
-pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, with_kernel: bool) -> State {
+/// Reads the state back (`step`, `time`, `dt` are the engine's): the whole of it where `full`, else without
+/// `fdot` and `kernel`, left empty as `Engine::observe` allows.
+pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool) -> State {
     let n = scene.len();
     let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
     let mut st = State {
@@ -171,7 +171,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         v: vec![[0.0; 3]; n],
         acc: vec![[0.0; 3]; n],
         f: vec![[0.0; 9]; n],
-        fdot: if with_kernel { vec![[0.0; 9]; n] } else { Vec::new() },
+        fdot: if full { vec![[0.0; 9]; n] } else { Vec::new() },
         f_offset: vec![[0.0; 9]; n],
         s: vec![[0.0; 6]; n],
         p: vec![0.0; n],
@@ -187,7 +187,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         failed: vec![false; n],
         active: vec![0; scene.pairs.len().div_ceil(32)],
         loading: Vec::new(),
-        kernel: if with_kernel {
+        kernel: if full {
             vec![KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false }; n]
         } else {
             Vec::new()
@@ -206,7 +206,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
             st.f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
         }
     });
-    if with_kernel {
+    if full {
         rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
             let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
             for (c, &fd) in x.to_array()[..3].iter().enumerate() {
@@ -246,7 +246,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
     let words = st.active.len();
     rb.items(gpu, &b.active, words, |k, x: u32| st.active[k] = x);
     st.loading = download_loading(gpu, b, scene);
-    if !with_kernel {
+    if !full {
         return st;
     }
     rb.items(gpu, &b.kern, KERN_ROWS * n, |e, x: V4| {
