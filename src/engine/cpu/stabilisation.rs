@@ -12,6 +12,8 @@ pub(super) struct Stabilisation<'a> {
     pub(super) on: bool,
     hourglass: f64,
     viscosity: [f64; 2],
+    /// One material: a pair's mean Young's modulus is the lower particle's, exactly (`0.5 (E + E) = E`).
+    single: bool,
     youngs: &'a [f64],
     /// Longitudinal wave speed per material at its reference density.
     wave_speed: Vec<f64>,
@@ -24,6 +26,7 @@ impl<'a> Stabilisation<'a> {
             on: hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0),
             hourglass,
             viscosity,
+            single: sc.materials.len() == 1,
             youngs,
             wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
         }
@@ -53,16 +56,16 @@ impl<'a> Stabilisation<'a> {
         w: f64,
         gw: Vector3<f64>,
     ) -> Vector3<f64> {
-        let mj = sc.material[j] as usize;
         let xij0 = topo.x(j) - ri.x;
         let du = u[j] - ri.u;
         let mut out = Vector3::zeros();
         if self.hourglass > 0.0 {
-            let e = 0.5 * (ri.youngs + self.youngs[mj]);
+            let e = if self.single { ri.youngs } else { 0.5 * (ri.youngs + self.youngs[sc.material[j] as usize]) };
             out += hourglass_pair(xij0, du, &(ri.h + h[j]), 1.0, w, e, self.hourglass);
         }
         let [a, b] = self.viscosity;
         if a > 0.0 || b > 0.0 {
+            let mj = sc.material[j] as usize;
             let rho0 = 0.5 * (ri.density + sc.materials[mj].density);
             let c = 0.5 * (ri.wave_speed + self.wave_speed[mj]);
             // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
