@@ -62,7 +62,7 @@ pub fn lemaitre_increment(params: &DamageParams, y: f64, ep: f64, dep: f64) -> f
     if ep < params.ep_threshold || dep <= 0.0 {
         0.0
     } else {
-        (y / params.s).powf(params.t) * dep
+        crate::physics::material::pow(y / params.s, params.t) * dep
     }
 }
 

@@ -120,9 +120,23 @@ impl Material {
 pub fn johnson_cook_rate_factor(mat: &Material, epdot: f64, extra_term: bool) -> f64 {
     let mut f = 1.0 + mat.jc_c * (epdot / mat.epdot0).max(1.0).ln();
     if extra_term {
-        f += (epdot.max(0.0) / mat.d_cs).powf(mat.e_cs);
+        f += pow(epdot.max(0.0) / mat.d_cs, mat.e_cs);
     }
     f
+}
+
+/// `x^e`, with the exponents 1 and 1/2 (the shipped `damage.t` and `E_cs`) taken without `powf`: `x` itself
+/// (what `powf` gives exactly) and `sqrt(x)` (correctly rounded, where `powf` is within an ulp of it). The
+/// stress pass calls this per particle and step.
+#[inline]
+pub fn pow(x: f64, e: f64) -> f64 {
+    if e == 1.0 {
+        x
+    } else if e == 0.5 && x > 0.0 {
+        x.sqrt()
+    } else {
+        x.powf(e)
+    }
 }
 
 /// Thermal softening factor `1 - Tstar^m`, `Tstar = clamp((T-Tr)/(Tm-Tr), 0, 1)` (SPEC §5).
@@ -224,6 +238,18 @@ mod tests {
         let a = Material::al6061_o();
         assert!((a.youngs_modulus() - 69.8e9).abs() < 0.2e9, "{}", a.youngs_modulus());
         assert!((a.poisson_ratio() - 0.343).abs() < 0.002);
+    }
+
+    #[test]
+    fn pow_special_exponents_match_powf() {
+        for x in [0.0, 1e-300, 3.7e-5, 0.125, 1.0, 2.5, 7.9e4, 1e300, f64::INFINITY] {
+            assert_eq!(pow(x, 1.0), x.powf(1.0), "{x}");
+            let (a, b) = (pow(x, 0.5), x.powf(0.5));
+            assert!(a == b || (a - b).abs() <= f64::EPSILON * b, "{x}: {a} {b}");
+            assert_eq!(pow(x, 0.28), x.powf(0.28));
+        }
+        assert!(pow(f64::NAN, 0.5).is_nan() && pow(f64::NAN, 1.0).is_nan());
+        assert_eq!(pow(-0.0, 0.5).to_bits(), (-0.0f64).powf(0.5).to_bits());
     }
 
     #[test]
