@@ -193,6 +193,7 @@ fn offsets_agree_between_engines() {
         }
         let ((c, c_df), (g, g_df)) = (&out[0], &out[1]);
         let largest = c.f_offset.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert_eq!(g.f_offset.len(), c.f_offset.len(), "{mode}: the gpu snapshot left the offsets out");
         let diff = common::rel_diff(&g.f_offset, &c.f_offset);
         println!("  {mode}: largest |F_off| {largest:.3e}; gpu vs cpu {diff:.3e} (relative); max |dF| over the failure cpu {c_df:.3e}, gpu {g_df:.3e}");
         assert!(largest > 1e-4, "{mode}: the failure left no offset ({largest:e})");

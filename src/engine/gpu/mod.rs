@@ -45,6 +45,10 @@ pub struct GpuEngine {
     /// Built where a particle may fail (damage on, or a load with failed particles); until then nothing can
     /// fail and the fracture pass records nothing.
     fracture: Option<FracturePass>,
+    /// Whether `F_off` is zero everywhere: true until a particle fails (only a renormalisation writes it) or
+    /// a load brings a non-zero one. While it holds, host copies leave `State::f_offset` empty (a load reads
+    /// that as zero), as the cpu engine does: 72 B a particle less in every copy (26 MB at 366k).
+    f_off_zero: bool,
     step: u64,
     time: f64,
     dt: f64,
@@ -66,6 +70,7 @@ impl GpuEngine {
             force: ForcePass::new(d, &buffers),
             position: PositionPass::new(d, &buffers),
             fracture: None,
+            f_off_zero: true,
             scene: scene.clone(),
             gpu,
             buffers,
@@ -96,6 +101,14 @@ impl GpuEngine {
             self.fracture = Some(FracturePass::new(&self.gpu, &self.buffers, &self.scene)?);
         }
         Ok(())
+    }
+
+    /// Whether `F_off` may be non-zero (else a host copy leaves it out): once a particle has failed, for good.
+    fn f_off_may_be_set(&mut self) -> bool {
+        if self.f_off_zero && self.fracture.is_some() && self.failures() > 0 {
+            self.f_off_zero = false;
+        }
+        !self.f_off_zero
     }
 
     /// Triples in the fracture pass's cone table (`None` before the pass is built).
@@ -143,6 +156,7 @@ impl Engine for GpuEngine {
     }
 
     fn load(&mut self, state: &State) {
+        self.f_off_zero = state.f_offset.iter().flatten().all(|&x| x == 0.0);
         self.step = state.step;
         self.time = state.time;
         self.dt = state.dt;
@@ -152,6 +166,8 @@ impl Engine for GpuEngine {
         // Failed particles with pairs still active are pruned by the next fracture pass (as CpuEngine::load).
         let failed = fracture::loaded_failures(&self.scene, state);
         if !failed.is_empty() {
+            // The next fracture pass prunes their pairs and renormalises: F_off may be written.
+            self.f_off_zero = false;
             if let Err(e) = self.ensure_fracture() {
                 panic!("gpu engine: {e}");
             }
@@ -169,11 +185,13 @@ impl Engine for GpuEngine {
     }
 
     fn snapshot(&mut self) -> State {
-        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, true)
+        let f_off = self.f_off_may_be_set();
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, true, f_off)
     }
 
     fn observe(&mut self) -> State {
-        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false)
+        let f_off = self.f_off_may_be_set();
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false, f_off)
     }
 
     fn kernel_fallbacks(&mut self) -> usize {

@@ -159,8 +159,10 @@ pub fn download_active(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<u32> {
 }
 
 /// Reads the state back (`step`, `time`, `dt` are the engine's): the whole of it where `full`, else without
-/// `fdot` and `kernel`, left empty as `Engine::observe` allows.
-pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool) -> State {
+/// `fdot` and `kernel`, left empty as `Engine::observe` allows; `F_off` only where `f_off` (else left empty,
+/// which a load reads as zero: the caller knows it is zero).
+#[allow(clippy::too_many_arguments)]
+pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: bool) -> State {
     let n = scene.len();
     let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
     let mut st = State {
@@ -172,7 +174,7 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         acc: vec![[0.0; 3]; n],
         f: vec![[0.0; 9]; n],
         fdot: if full { vec![[0.0; 9]; n] } else { Vec::new() },
-        f_offset: vec![[0.0; 9]; n],
+        f_offset: if f_off { vec![[0.0; 9]; n] } else { Vec::new() },
         s: vec![[0.0; 6]; n],
         p: vec![0.0; n],
         ep: vec![0.0; n],
@@ -214,12 +216,14 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
             }
         });
     }
-    rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
-        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &o) in x.to_array()[..3].iter().enumerate() {
-            st.f_offset[i][3 * r + c] = o as f64;
-        }
-    });
+    if f_off {
+        rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
+            let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+            for (c, &o) in x.to_array()[..3].iter().enumerate() {
+                st.f_offset[i][3 * r + c] = o as f64;
+            }
+        });
+    }
     rb.items(gpu, &b.stress, STRESS_ROWS * n, |e, x: V4| {
         let i = e / STRESS_ROWS;
         if e % STRESS_ROWS == 0 {
