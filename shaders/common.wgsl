@@ -307,11 +307,13 @@ struct Return {
 /// with the `yield_at` closure of physics::stress::update_material_point).
 fn radial_return(trial: mat3x3f, ep: f32, g: f32, mat: Material, scale: f32) -> Return {
     let s_eq = von_mises(trial);
-    let sy0 = johnson_cook_hardening(mat, ep).x * scale;
+    let h0 = johnson_cook_hardening(mat, ep) * scale;
+    let sy0 = h0.x;
     if (s_eq <= sy0 || g <= 0.0) {
         return Return(trial, 0.0, 0.0);
     }
-    var dep = (s_eq - sy0) / (3.0 * g);
+    // Newton's first iterate from dep = 0.
+    var dep = (s_eq - sy0) / (3.0 * g + h0.y);
     for (var it = 0u; it < RETURN_ITERATIONS; it++) {
         let hs = johnson_cook_hardening(mat, ep + dep) * scale;
         let f = s_eq - 3.0 * g * dep - hs.x;

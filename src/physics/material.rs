@@ -205,15 +205,19 @@ pub const RETURN_ITERATIONS: usize = 12;
 /// J2 radial return (SPEC §5). `yield_at(ep)` gives `(sigma_Y, d sigma_Y / d ep)` of the degraded material at
 /// plastic strain `ep`; `g` is the (degraded) shear modulus. The increment solves
 /// `s_eq_trial - 3 G dep = sigma_Y(ep + dep)`, so the returned stress lies on the hardening curve at the
-/// *new* plastic strain; its first iterate is the SPEC's `dep = (s_eq - sy)/(3G)`.
+/// *new* plastic strain (the SPEC's `dep = (s_eq - sy)/(3G)` is that equation with `sy` held at the start).
+/// Newton starts from its first iterate from `dep = 0`, `(s_eq - sy)/(3G + dsy/dep)`, and converges to
+/// 1e-14 in ~2 iterations a step (3 from the SPEC's value; the gpu engine runs a fixed count from it).
 pub fn radial_return(trial: &Matrix3<f64>, ep: f64, g: f64, yield_at: impl Fn(f64) -> (f64, f64)) -> Return {
     let s_eq = von_mises(trial);
-    let (sy0, _) = yield_at(ep);
+    let (sy0, slope0) = yield_at(ep);
     // A non-finite trial (a diverging run) passes through unchanged, for the run's divergence check.
     if !s_eq.is_finite() || s_eq <= sy0 || g <= 0.0 {
         return Return { s: *trial, dep: 0.0, yield_stress: 0.0 };
     }
-    let mut dep = (s_eq - sy0) / (3.0 * g);
+    // The first Newton iterate from dep = 0 (the slope at the start comes with sy0); the hardening curve is
+    // nearly straight over one step's increment, so it is within ~1e-7 of the root.
+    let mut dep = (s_eq - sy0) / (3.0 * g + slope0);
     for _ in 0..RETURN_ITERATIONS {
         let (sy, slope) = yield_at(ep + dep);
         let f = s_eq - 3.0 * g * dep - sy;
