@@ -314,16 +314,22 @@ fn radial_return(trial: mat3x3f, ep: f32, g: f32, mat: Material, scale: f32) -> 
     }
     // Newton's first iterate from dep = 0.
     var dep = (s_eq - sy0) / (3.0 * g + h0.y);
+    var converged = false;
     for (var it = 0u; it < RETURN_ITERATIONS; it++) {
         let hs = johnson_cook_hardening(mat, ep + dep) * scale;
         let f = s_eq - 3.0 * g * dep - hs.x;
         let step = f / (3.0 * g + hs.y);
         dep = clamp(dep + step, 0.0, s_eq / (3.0 * g));
         if (abs(step) <= 1e-14 * (dep + 1e-30)) {
+            converged = true;
             break;
         }
     }
-    let sy = max(johnson_cook_hardening(mat, ep + dep).x * scale, 0.0);
+    var sy = s_eq - 3.0 * g * dep;
+    if (!converged) {
+        sy = johnson_cook_hardening(mat, ep + dep).x * scale;
+    }
+    sy = max(sy, 0.0);
     return Return(trial * (sy / s_eq), dep, sy);
 }
 

@@ -218,16 +218,20 @@ pub fn radial_return(trial: &Matrix3<f64>, ep: f64, g: f64, yield_at: impl Fn(f6
     // The first Newton iterate from dep = 0 (the slope at the start comes with sy0); the hardening curve is
     // nearly straight over one step's increment, so it is within ~1e-7 of the root.
     let mut dep = (s_eq - sy0) / (3.0 * g + slope0);
+    let mut converged = false;
     for _ in 0..RETURN_ITERATIONS {
         let (sy, slope) = yield_at(ep + dep);
         let f = s_eq - 3.0 * g * dep - sy;
         let step = f / (3.0 * g + slope);
         dep = (dep + step).clamp(0.0, s_eq / (3.0 * g));
         if step.abs() <= 1e-14 * (dep + 1e-30) {
+            converged = true;
             break;
         }
     }
-    let sy = yield_at(ep + dep).0.max(0.0);
+    // Converged, the return line's `s_eq - 3 G dep` is the yield stress at `ep + dep` to 1e-14 (no further
+    // `powf`); else the hardening curve's own value.
+    let sy = if converged { s_eq - 3.0 * g * dep } else { yield_at(ep + dep).0 }.max(0.0);
     Return { s: trial * (sy / s_eq), dep, yield_stress: sy }
 }
 
