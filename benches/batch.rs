@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use ringsph::bench::hardware::process_cpu_seconds;
 use ringsph::config::Config;
 use ringsph::engine::gpu::fracture::cone_table;
 use ringsph::engine::gpu::layout::{KERN_ROWS, MAX_BODIES};
@@ -26,14 +27,6 @@ fn binding_bytes(cfg: &Config) -> Result<(usize, usize, u64), String> {
     Ok((s.len(), s.pairs.len(), (s.pairs.len() as u64 * 4).max(s.len() as u64 * KERN_ROWS as u64 * 16).max(cone)))
 }
 
-/// CPU time of this process so far [s] (user + system, from /proc/self/stat at 100 ticks a second), `None`
-/// off Linux: lavapipe runs on the CPU, and on a shared machine its CPU time is steadier than wall time.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
-    Some((fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?) / 100.0)
-}
-
 fn main() -> Result<(), String> {
     let case = env("RINGSPH_BENCH_CASE", "5kv");
     let seeds: u64 = env("RINGSPH_BENCH_SEEDS", "8").parse().map_err(|e| format!("RINGSPH_BENCH_SEEDS: {e}"))?;
@@ -50,16 +43,16 @@ fn main() -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let root = std::env::temp_dir().join(format!("ringsph-bench-batch-{}", std::process::id()));
     let outs: Vec<PathBuf> = (1..=seeds).map(|s| root.join(format!("batch-{s}"))).collect();
-    let (t, c) = (Instant::now(), cpu_seconds());
+    let (t, c) = (Instant::now(), process_cpu_seconds());
     let batched = run_batch(&cfgs, &outs, &BatchOptions { engine, quiet: true, steps: None })?;
     let batch_wall = t.elapsed().as_secs_f64();
-    let batch_cpu = c.zip(cpu_seconds()).map(|(a, b)| b - a);
-    let (t, c) = (Instant::now(), cpu_seconds());
+    let batch_cpu = c.zip(process_cpu_seconds()).map(|(a, b)| b - a);
+    let (t, c) = (Instant::now(), process_cpu_seconds());
     for (k, cfg) in cfgs.iter().enumerate() {
         run(cfg, &RunOptions { engine, out: root.join(format!("single-{k}")), steps: None, quiet: true })?;
     }
     let single_wall = t.elapsed().as_secs_f64();
-    let single_cpu = c.zip(cpu_seconds()).map(|(a, b)| b - a);
+    let single_cpu = c.zip(process_cpu_seconds()).map(|(a, b)| b - a);
     let cpu = |x: Option<f64>| x.map_or(String::new(), |x| format!(", cpu time {x:.2} s"));
     let s = &batched[0];
     println!("{case}, ring.dx = {dx}, to {end}: {} particles a seed, {} steps; engine {} on {}", s.particles, s.steps, s.engine, s.adapter);

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
+use ringsph::bench::hardware::process_cpu_seconds;
 use ringsph::config::Config;
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, State, STEP_PASSES};
@@ -22,24 +23,11 @@ fn env(name: &str, default: &str) -> String {
     std::env::var(name).unwrap_or_else(|_| default.into())
 }
 
-#[cfg(target_os = "linux")]
-fn cpu_seconds() -> f64 {
-    extern "C" {
-        fn clock_gettime(clock: i32, ts: *mut [i64; 2]) -> i32;
-    }
-    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
-    let mut ts = [0i64; 2];
-    // SAFETY: clock_gettime writes one `struct timespec` (two 64-bit fields on 64-bit Linux) into `ts`.
-    unsafe { clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
-    ts[0] as f64 + ts[1] as f64 * 1e-9
-}
-
-/// Wall time where process CPU time is not read.
-#[cfg(not(target_os = "linux"))]
+/// Process CPU time, or wall time where it is not read.
 fn cpu_seconds() -> f64 {
     use std::sync::OnceLock;
     static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_secs_f64()
+    process_cpu_seconds().unwrap_or_else(|| START.get_or_init(Instant::now).elapsed().as_secs_f64())
 }
 
 fn main() -> Result<(), String> {

@@ -1,5 +1,5 @@
 //! What the hardware gives: the copy bandwidth of host memory (a memcpy) and of a GPU adapter (a
-//! buffer-to-buffer copy), and the process's peak resident memory.
+//! buffer-to-buffer copy), the process's peak resident memory, and its CPU time.
 
 use std::time::Instant;
 
@@ -62,4 +62,24 @@ pub fn peak_rss() -> Option<u64> {
 /// reports its own peak. Where the kernel refuses, later peaks include earlier cases' (said in bench.json).
 pub fn reset_peak_rss() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// CPU time of this process so far [s] (user + system, all threads; `clock_gettime`'s process clock, to the
+/// nanosecond), `None` off Linux. On a shared machine it is steadier than wall time, and lavapipe runs on
+/// the CPU too.
+#[cfg(target_os = "linux")]
+pub fn process_cpu_seconds() -> Option<f64> {
+    extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut [i64; 2]) -> i32;
+    }
+    const CLOCK_PROCESS_CPUTIME_ID: i32 = 2;
+    let mut ts = [0i64; 2];
+    // SAFETY: clock_gettime writes one `struct timespec` (two 64-bit fields on 64-bit Linux) into `ts`.
+    (unsafe { clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &mut ts) } == 0).then(|| ts[0] as f64 + ts[1] as f64 * 1e-9)
+}
+
+/// CPU time of this process: not read off Linux.
+#[cfg(not(target_os = "linux"))]
+pub fn process_cpu_seconds() -> Option<f64> {
+    None
 }
