@@ -35,6 +35,7 @@ fn errors_name_the_key_and_value() {
     assert_eq!(parse("", &["time.cfl=0"]).unwrap_err().0, "time.cfl = 0: must be in (0, 2]");
     assert_eq!(parse("", &["bar.disorder=0.5"]).unwrap_err().0, "bar.disorder = 0.5: must be in [0, 0.5)");
     assert_eq!(parse("", &["bar.disorder=-0.1"]).unwrap_err().0, "bar.disorder = -0.1: must be in [0, 0.5)");
+    assert_eq!(parse("", &["bar.defect_hardening=1.5"]).unwrap_err().0, "bar.defect_hardening = 1.5: must be in [0, 1]");
     assert_eq!(parse("", &["numerics.max_energy_residual=0"]).unwrap_err().0, "numerics.max_energy_residual = 0: must be positive");
     assert_eq!(parse("", &["bar.lenght=3"]).unwrap_err().0, "bar.lenght: unknown key");
     assert!(parse("", &["bar.length=\"3 us\""]).unwrap_err().0.starts_with("bar.length = \"3 us\": unknown unit"));

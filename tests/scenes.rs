@@ -26,6 +26,10 @@ fn shipped_bars_match_the_papers_counts() {
     assert_eq!(defect.len(), 2 * 2 * 8, "0.25 mm x 0.25 mm x full height at dx = 0.125 mm");
     assert!(defect.iter().all(|&i| (scene.x0[i][0] - 11e-3).abs() < 0.125e-3 && scene.x0[i][1] < 0.25e-3));
     assert_eq!(scene.materials[1].jc_b, 0.0);
+    // The diagnostic defect that keeps a fraction of B (README "Refinement"); the rest of the material as it was.
+    let half = Config::shipped("bar-5k", &["bar.defect_hardening=0.5".to_string()]).unwrap().build_scene();
+    assert_eq!(half.materials[1].jc_b, 0.5 * scene.materials[0].jc_b);
+    assert_eq!(ringsph::physics::material::Material { jc_b: 0.0, ..half.materials[1] }, scene.materials[1]);
     assert_eq!(scene.probes.neck.len(), 2 * 32);
     assert_eq!(scene.probes.moving_end.len(), 2 * 32);
     let masses: Vec<f64> = scene.mass.clone();

@@ -17,6 +17,7 @@ pub(super) fn read_bar(sec: &Section) -> Result<BarSpec> {
         defect: sec.boolean("defect", d.defect)?,
         defect_length: sec.positive("defect_length", Dim::Length, d.defect_length)?,
         defect_depth: sec.positive("defect_depth", Dim::Length, d.defect_depth)?,
+        defect_hardening: sec.checked("defect_hardening", Dim::Dimensionless, d.defect_hardening, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?,
         disorder: sec.checked("disorder", Dim::Dimensionless, d.disorder, |x| (0.0..0.5).contains(&x), "must be in [0, 0.5)")?,
     };
     let bad = |k: &str, x: f64, why: &str| Err(sec.error_at(k, x, why));

@@ -23,6 +23,10 @@ pub struct BarSpec {
     pub defect_length: f64,
     /// Defect depth into the thickness from the face `y = 0`.
     pub defect_depth: f64,
+    /// The fraction of the strain hardening `B` that the defect keeps: 0, SPEC §9's defect; above 0 a
+    /// diagnostic (a defect that hardens less is a well-posed neck, README "Refinement").
+    #[serde(default)]
+    pub defect_hardening: f64,
     /// Random particle disorder, a fraction of `dx`: each reference position is moved by a uniform random
     /// vector in `[-a, a]^3`, `a = disorder dx`, seeded by `damage.seed` (0: the regular lattice).
     #[serde(default)]
@@ -41,6 +45,7 @@ impl Default for BarSpec {
             defect: true,
             defect_length: 0.25e-3,
             defect_depth: 0.25e-3,
+            defect_hardening: 0.0,
             disorder: 0.0,
         }
     }
@@ -80,7 +85,7 @@ pub fn build(spec: &BarSpec, set: &Settings) -> Scene {
         x0: Vec::with_capacity(n),
         mass: set.material.density * spec.length * spec.thickness * spec.height / n as f64,
         material: Vec::with_capacity(n),
-        materials: vec![set.material, super::Material { jc_b: 0.0, ..set.material }],
+        materials: vec![set.material, super::Material { jc_b: spec.defect_hardening * set.material.jc_b, ..set.material }],
         v0: Vec::with_capacity(n),
         prescribed: Vec::with_capacity(n),
         probes: Probes::default(),
