@@ -17,14 +17,15 @@ pub struct BarSpec {
     pub v_end: f64,
     /// Length of each end held at its prescribed velocity.
     pub grip: f64,
-    /// Whether the mid-length defect (no strain hardening) is present.
+    /// Whether the mid-length defect (no strain hardening, or the fraction `defect_hardening` of it) is present.
     pub defect: bool,
     /// Defect extent along the axis.
     pub defect_length: f64,
     /// Defect depth into the thickness from the face `y = 0`.
     pub defect_depth: f64,
     /// The fraction of the strain hardening `B` that the defect keeps: 0, SPEC §9's defect; above 0 a
-    /// diagnostic (a defect that hardens less is a well-posed neck, README "Refinement").
+    /// diagnostic of the refinement study (whether a defect that still hardens gives a neck that converges:
+    /// it did not, README "Refinement").
     #[serde(default)]
     pub defect_hardening: f64,
     /// Random particle disorder, a fraction of `dx`: each reference position is moved by a uniform random
