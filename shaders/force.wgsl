@@ -107,7 +107,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         if (!bit_set(active_bits[k >> 5u], k)) {
             continue;
         }
-        let j = nbr[k];
+        let j = neighbour(i, k);
         let xj = pos0[j];
         let kw = kernel_pair(xi.xyz - xj.xyz, params.inv_h, params.w_norm);
         let g = kw.xyz;

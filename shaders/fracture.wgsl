@@ -39,7 +39,7 @@ fn find_pair(i: u32, j: u32) -> u32 {
     var hi = offsets[i + 1u];
     while (lo < hi) {
         let mid = lo + (hi - lo) / 2u;
-        let v = nbr[mid];
+        let v = neighbour(i, mid);
         if (v == j) {
             return mid;
         }
@@ -94,11 +94,11 @@ fn cone_lookup(i: u32, fs: u32, js: u32) -> u32 {
     return NONE;
 }
 
-/// Is `j = nbr[kj]` hidden from `i` behind `f`, `kif` being pair `(i, f)`? The f32 margins decide where they
+/// Is `j = neighbour(i, kj)` hidden from `i` behind `f`, `kif` being pair `(i, f)`? The f32 margins decide where they
 /// are clear: visible if `s - d <= -band` or `rho - bound >= band`, hidden if `s - d >= band` and
 /// `rho - bound <= -band`; otherwise the host's f64 decision does.
 fn hidden(i: u32, f: u32, kif: u32, kj: u32, axis: vec3f) -> bool {
-    let m = cone_margins(axis, rel_pos(i, nbr[kj]), params.dx);
+    let m = cone_margins(axis, rel_pos(i, neighbour(i, kj)), params.dx);
     let band = params.cone_band;
     let visible = m.x <= -band || m.y >= band;
     let behind = m.x >= band && m.y <= -band;
@@ -127,7 +127,7 @@ fn decide(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: 
             if (!is_active(kf)) {
                 continue;
             }
-            let i = nbr[kf];
+            let i = neighbour(f, kf);
             mark(kf);
             let kif = find_pair(i, f);
             if (kif != NONE) {
@@ -135,7 +135,7 @@ fn decide(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: 
             }
             let axis = rel_pos(i, f);
             for (var ki = offsets[i]; ki < offsets[i + 1u]; ki++) {
-                let j = nbr[ki];
+                let j = neighbour(i, ki);
                 if (j == f || !is_active(ki)) {
                     continue;
                 }
@@ -176,7 +176,7 @@ fn take(k: u32, owner: u32) {
         return;
     }
     atomicAnd(&active_bits[w], ~b);
-    let other = nbr[k];
+    let other = neighbour(owner, k);
     touch(owner);
     touch(other);
     let r = find_pair(other, owner);
@@ -198,7 +198,7 @@ fn apply(@builtin(workgroup_id) wid: vec3u, @builtin(local_invocation_id) lid: v
         let f = fail_list[1u + t];
         for (var kf = offsets[f] + lid.x; kf < offsets[f + 1u]; kf += 64u) {
             take(kf, f);
-            let i = nbr[kf];
+            let i = neighbour(f, kf);
             for (var ki = offsets[i]; ki < offsets[i + 1u]; ki++) {
                 take(ki, i);
             }

@@ -10,7 +10,7 @@ fn kernel_of(i: u32) -> array<vec4f, 4> {
         if (!bit_set(active_bits[k >> 5u], k)) {
             continue;
         }
-        let xj = pos0[nbr[k]];
+        let xj = pos0[neighbour(i, k)];
         acc = kernel_sums_add(acc, xi.xyz - xj.xyz, xj.w, params.inv_h, params.w_norm);
     }
     let rows = kernel_rows(acc, params.kernel_mode);

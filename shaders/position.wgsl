@@ -36,7 +36,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             if (!bit_set(active_bits[k >> 5u], k)) {
                 continue;
             }
-            let j = nbr[k];
+            let j = neighbour(i, k);
             let w = kernel_value(xi - pos0[j].xyz, params.inv_h, params.w_norm);
             // m_j = disp[j].w: only the xyz components of disp are written below, so this read is race free.
             sum += (vel[j].xyz - vi) * (disp[j].w / (0.5 * (rho_i + density(j))) * w);

@@ -29,7 +29,7 @@ fn displacement_gradient(i: u32, kr: array<vec4f, 4>) -> mat3x3f {
         if (!bit_set(active_bits[k >> 5u], k)) {
             continue;
         }
-        let j = nbr[k];
+        let j = neighbour(i, k);
         let xj = pos0[j];
         let kw = kernel_pair(xi - xj.xyz, params.inv_h, params.w_norm);
         let du = (disp[j].xyz - ui) * xj.w;

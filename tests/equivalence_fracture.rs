@@ -341,3 +341,41 @@ fn bar_5k_breaks_alike_on_both_engines() {
     assert_eq!(c.fragments, g.fragments);
     assert!((c.failed_particles as f64 - g.failed_particles as f64).abs() <= 0.02 * c.failed_particles as f64);
 }
+
+/// The device's neighbour list packed (16-bit offsets `j - i`, what the shipped scenes get) and plain (u32
+/// indices, for scenes whose offsets do not fit) drive every pair loop (kernel, deformation, force, XSPH,
+/// fracture, renormalisation) to the same f32 arithmetic: 100 steps of the failing bar of
+/// `steps_with_failures_match` give bit-identical states.
+#[test]
+fn packed_and_plain_neighbour_lists_agree_bit_for_bit() {
+    use ringsph::engine::gpu::NeighbourList;
+    let scene = Arc::new(common::small_bar(3.0, &["model=model6", "numerics.preset=stabilised"]));
+    assert_eq!(NeighbourList::of(&scene.pairs), NeighbourList::Packed);
+    let Some(mut packed) = gpu_engine(&scene) else { return };
+    let mut plain = GpuEngine::with_neighbours(scene.clone(), NeighbourList::Plain).expect("plain neighbour list");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut st = State::initial(&scene);
+    for i in 0..scene.len() {
+        let x = scene.x0[i];
+        st.v[i] = [200.0 * (x[0] / 3e-3 - 0.5), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        st.ep[i] = 0.2;
+        if rng.random_bool(0.1) {
+            st.d[i] = scene.damage.d_c - rng.random_range(1e-4..3e-2);
+        }
+    }
+    st.dt = scene.stable_dt(100.0, 1.0);
+    packed.load(&st);
+    plain.load(&st);
+    packed.advance(100).unwrap();
+    plain.advance(100).unwrap();
+    let (a, b) = (packed.snapshot(), plain.snapshot());
+    let failed = a.failed.iter().filter(|&&f| f).count();
+    println!("{} particles, {failed} failed, {} of {} pairs active after 100 steps", scene.len(), active_count(&a), scene.pairs.len());
+    assert!(failed > 5, "the test should fail several particles, failed {failed}");
+    assert_eq!(a.failed, b.failed);
+    assert_eq!(a.active, b.active);
+    for (name, x, y) in [("u", &a.u, &b.u), ("v", &a.v, &b.v), ("acc", &a.acc, &b.acc)] {
+        assert!(x == y, "{name} differs: {:.3e}", rel_diff(x, y));
+    }
+    assert!(a.f == b.f && a.s == b.s && a.d == b.d && a.ep == b.ep, "F, s, D or ep differ");
+}

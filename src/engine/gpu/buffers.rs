@@ -9,7 +9,7 @@ use super::layout::{
     STRESS_ROWS,
 };
 use crate::loading::CurrentSource;
-use crate::scene::Scene;
+use crate::scene::{Pairs, Scene};
 
 const VEC4: u64 = 16;
 /// Bytes per host chunk of uploads and read-backs.
@@ -23,7 +23,7 @@ const FLUSH: u64 = 32 << 20;
 /// `f_off` 3 rows of `F_off` (State::f_offset; written by renormalise.wgsl, `numerics.renormalisation`) · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
 /// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, wbody) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
 /// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*: material, prescribed, failed, body index).
-/// Pairs: `offsets` (N+1), `nbr`, `active` (one bit per pair, exactly `State::active`; a plain u32 storage
+/// Pairs: `offsets` (N+1), `nbr` (as [`NeighbourList`] says), `active` (one bit per pair, exactly `State::active`; a plain u32 storage
 /// buffer that the fracture pass binds as atomics).
 /// Fracture (SPEC §7, `gpu::fracture`): `pos0_lo` (X - origin - pos0, 0) · `remove_bits` (one bit per pair,
 /// zero between passes) · `fail_list`, `touch_list` (`[count, index...]`, N+1) · `touch_bits` (one bit per
@@ -69,8 +69,59 @@ pub struct Buffers {
     pub body_state: wgpu::Buffer,
     pub body_load: wgpu::Buffer,
     pub body_forces: wgpu::Buffer,
+    /// How `nbr` stores the neighbours (the shaders' `NBR_PACKED`).
+    pub neighbours: NeighbourList,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
+}
+
+/// The layout of the device's neighbour list `nbr` (`shaders/neighbours.wgsl`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NeighbourList {
+    /// `nbr[k] = j`: 4 bytes a pair.
+    Plain,
+    /// The offset `j - i` of pair `k` of row `i` as a 16-bit two's complement number, pair `k` in the low half
+    /// of word `k / 2` when `k` is even, else the high half: 2 bytes a pair. Taken where every offset fits
+    /// (the shipped scenes' particle order keeps neighbours close: at most 73 apart in bar-5k, 1,057 in
+    /// bar-366k, 28,067 in the 8 kV ring at 0.0625 mm).
+    Packed,
+}
+
+impl NeighbourList {
+    /// Packed where every `j - i` of `pairs` fits in 16 bits.
+    pub fn of(pairs: &Pairs) -> NeighbourList {
+        if Self::fits(pairs) {
+            NeighbourList::Packed
+        } else {
+            NeighbourList::Plain
+        }
+    }
+
+    /// Whether every `j - i` of `pairs` fits in 16 bits.
+    pub fn fits(pairs: &Pairs) -> bool {
+        (0..pairs.offsets.len().saturating_sub(1))
+            .all(|i| pairs.neighbours[pairs.offsets[i] as usize..pairs.offsets[i + 1] as usize].iter().all(|&j| i16::try_from(j as i64 - i as i64).is_ok()))
+    }
+
+    pub fn is_packed(self) -> bool {
+        self == NeighbourList::Packed
+    }
+
+    /// Bytes of `nbr` for `npairs` pairs.
+    pub fn bytes(self, npairs: u64) -> u64 {
+        match self {
+            NeighbourList::Plain => npairs * 4,
+            NeighbourList::Packed => npairs.div_ceil(2) * 4,
+        }
+    }
+
+    /// Bytes a pair (for the traffic estimate).
+    pub fn bytes_per_pair(self) -> f64 {
+        match self {
+            NeighbourList::Plain => 4.0,
+            NeighbourList::Packed => 2.0,
+        }
+    }
 }
 
 fn storage(device: &wgpu::Device, label: &str, bytes: u64) -> wgpu::Buffer {
@@ -90,13 +141,17 @@ fn with_usage(device: &wgpu::Device, label: &str, bytes: u64, usage: wgpu::Buffe
 pub const NO_WORKGROUPS: [u32; 4] = [0, 1, 1, 0];
 
 impl Buffers {
-    /// Creates all buffers and uploads what never changes (reference positions, pairs, materials,
-    /// prescribed velocities). The evolving state is uploaded by `transfer::upload_state`.
-    pub fn new(gpu: &Gpu, scene: &Scene, params: &Params) -> Result<Buffers, String> {
+    /// Creates all buffers and uploads what never changes (reference positions, pairs with `nbr` laid out as
+    /// `neighbours` says, materials, prescribed velocities). The evolving state is uploaded by
+    /// `transfer::upload_state`.
+    pub fn new(gpu: &Gpu, scene: &Scene, params: &Params, neighbours: NeighbourList) -> Result<Buffers, String> {
+        if neighbours.is_packed() && !NeighbourList::fits(&scene.pairs) {
+            return Err(format!("scene {}: a neighbour offset j - i does not fit the packed (16-bit) neighbour list", scene.name));
+        }
         let n = scene.len() as u64;
         let npairs = scene.pairs.len() as u64;
         let max_binding = gpu.limits.max_storage_buffer_binding_size;
-        let largest = [("nbr", npairs * 4), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
+        let largest = [("nbr", neighbours.bytes(npairs)), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
         for (name, bytes) in largest {
             if bytes > max_binding {
                 return Err(format!(
@@ -164,7 +219,7 @@ impl Buffers {
             qmat: vec4s("qmat", MAT_ROWS as u64),
             flags: storage(d, "flags", n * 4),
             offsets: storage(d, "offsets", (n + 1) * 4),
-            nbr: storage(d, "nbr", npairs * 4),
+            nbr: storage(d, "nbr", neighbours.bytes(npairs)),
             active: storage(d, "active", npairs.div_ceil(32) * 4),
             pos0_lo: vec4s("pos0_lo", 1),
             remove_bits: storage(d, "remove_bits", npairs.div_ceil(32) * 4),
@@ -181,6 +236,7 @@ impl Buffers {
             body_state: storage(d, "body_state", nb * std::mem::size_of::<GpuBodyState>() as u64),
             body_load: storage(d, "body_load", nb * std::mem::size_of::<BodyForce>() as u64),
             body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
+            neighbours,
             origin,
         };
         let mut up = Uploader::new(gpu);
@@ -206,11 +262,43 @@ impl Buffers {
             up.bytes(args, 0, bytemuck::cast_slice(&NO_WORKGROUPS));
         }
         up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));
-        up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours));
+        match neighbours {
+            NeighbourList::Plain => up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours)),
+            NeighbourList::Packed => {
+                let mut packer = Packer { pairs: &scene.pairs, row: 0 };
+                up.items(&b.nbr, npairs.div_ceil(2) as usize, |w| packer.word(w));
+            }
+        }
         up.bytes(&b.bodies, 0, bytemuck::cast_slice(&body_table));
         up.bytes(&b.current_rows, 0, bytemuck::cast_slice(&rows));
         up.flush();
         Ok(b)
+    }
+}
+
+/// The words of the packed neighbour list, asked for in increasing order.
+struct Packer<'a> {
+    pairs: &'a Pairs,
+    /// The row of the last pair packed.
+    row: usize,
+}
+
+impl Packer<'_> {
+    /// Offset `j - i` of pair `k` in 16 bits (0 past the end).
+    fn half(&mut self, k: usize) -> u32 {
+        let p = self.pairs;
+        if k >= p.neighbours.len() {
+            return 0;
+        }
+        while p.offsets[self.row + 1] as usize <= k {
+            self.row += 1;
+        }
+        (p.neighbours[k] as i64 - self.row as i64) as i16 as u16 as u32
+    }
+
+    /// Word `w`: pair `2w` in the low half, `2w + 1` in the high half.
+    fn word(&mut self, w: usize) -> u32 {
+        self.half(2 * w) | (self.half(2 * w + 1) << 16)
     }
 }
 
@@ -311,5 +399,61 @@ impl Readback {
             self.staging.unmap();
             start = end;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `neighbours.wgsl`'s `neighbour(i, k)` on the host.
+    fn unpack(words: &[u32], i: usize, k: usize) -> u32 {
+        let half = (words[k >> 1] >> ((k & 1) << 4)) & 0xffff;
+        (i as i32 + (((half << 16) as i32) >> 16)) as u32
+    }
+
+    fn pairs(rows: &[&[u32]]) -> Pairs {
+        let mut offsets = vec![0u32];
+        let mut neighbours = Vec::new();
+        for r in rows {
+            neighbours.extend_from_slice(r);
+            offsets.push(neighbours.len() as u32);
+        }
+        Pairs { offsets, neighbours }
+    }
+
+    #[test]
+    fn packed_list_round_trips_offsets_of_both_signs() {
+        // Row 0 of 40,000 particles reaches +32,767; row 32,768 reaches -32,768; odd pair count; an empty row.
+        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); 40_000];
+        rows[0] = vec![1, 5, 32_767];
+        rows[2] = vec![];
+        rows[3] = vec![0, 2, 4];
+        rows[32_768] = vec![0, 32_767, 39_999];
+        let refs: Vec<&[u32]> = rows.iter().map(|r| r.as_slice()).collect();
+        let p = pairs(&refs);
+        assert_eq!(p.len() % 2, 1);
+        assert_eq!(NeighbourList::of(&p), NeighbourList::Packed);
+        let mut packer = Packer { pairs: &p, row: 0 };
+        let words: Vec<u32> = (0..p.len().div_ceil(2)).map(|w| packer.word(w)).collect();
+        assert_eq!(NeighbourList::Packed.bytes(p.len() as u64), 4 * words.len() as u64);
+        for i in 0..rows.len() {
+            for k in p.offsets[i] as usize..p.offsets[i + 1] as usize {
+                assert_eq!(unpack(&words, i, k), p.neighbours[k], "pair {k} of row {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn offsets_beyond_16_bits_keep_the_plain_list() {
+        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); 40_000];
+        rows[0] = vec![32_768];
+        let refs: Vec<&[u32]> = rows.iter().map(|r| r.as_slice()).collect();
+        assert_eq!(NeighbourList::of(&pairs(&refs)), NeighbourList::Plain);
+        rows[0] = vec![];
+        rows[32_769] = vec![0];
+        let refs: Vec<&[u32]> = rows.iter().map(|r| r.as_slice()).collect();
+        assert_eq!(NeighbourList::of(&pairs(&refs)), NeighbourList::Plain);
+        assert_eq!(NeighbourList::Plain.bytes(3), 12);
     }
 }

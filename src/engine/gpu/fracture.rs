@@ -55,6 +55,7 @@ impl FracturePass {
         let d = &gpu.device;
         let prune = Program::new(
             d,
+            b,
             "fracture.wgsl",
             &[
                 (Uniform, &b.params),
@@ -73,6 +74,7 @@ impl FracturePass {
         );
         let renormalise = Program::new(
             d,
+            b,
             "renormalise.wgsl",
             &[
                 (Uniform, &b.params),

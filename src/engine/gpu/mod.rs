@@ -22,6 +22,7 @@ use super::{Engine, Pass, State};
 use crate::loading::BodyLoading;
 use crate::scene::Scene;
 use buffers::Buffers;
+pub use buffers::NeighbourList;
 use device::Gpu;
 use fracture::FracturePass;
 use layout::Params;
@@ -58,9 +59,16 @@ impl GpuEngine {
     /// Opens the adapter (`WGPU_BACKEND` etc. respected), uploads the scene and its initial state, and runs
     /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
     pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
+        let neighbours = NeighbourList::of(&scene.pairs);
+        Self::with_neighbours(scene, neighbours)
+    }
+
+    /// [`GpuEngine::new`] with the device's neighbour list laid out as `neighbours` says (`new` takes the
+    /// packed list where it fits); `Err` if it is packed and does not fit.
+    pub fn with_neighbours(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
         let gpu = device::open()?;
         let params = Params::new(&scene, 0.0);
-        let buffers = Buffers::new(&gpu, &scene, &params)?;
+        let buffers = Buffers::new(&gpu, &scene, &params, neighbours)?;
         let d = &gpu.device;
         let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),

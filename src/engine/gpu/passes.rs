@@ -29,8 +29,13 @@ pub(super) struct Program {
 }
 
 impl Program {
-    pub(super) fn new(device: &wgpu::Device, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
+    /// The program of `file` with `bindings`; its override constants (the layout of `nbr`) from `b`.
+    pub(super) fn new(device: &wgpu::Device, b: &Buffers, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
+        let source = shaders::source(file);
+        // Only a shader that declares the override may be given it.
+        let packed = [(shaders::NBR_PACKED, if b.neighbours.is_packed() { 1.0 } else { 0.0 })];
+        let constants: &[(&str, f64)] = if source.contains(&format!("override {}", shaders::NBR_PACKED)) { &packed } else { &[] };
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
         assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
         let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
@@ -59,7 +64,7 @@ impl Program {
         });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(file),
-            source: wgpu::ShaderSource::Wgsl(shaders::source(file).into()),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
         });
         let pipelines = entries
             .iter()
@@ -69,7 +74,7 @@ impl Program {
                     layout: Some(&layout),
                     module: &module,
                     entry_point: Some(entry),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
                     cache: None,
                 })
             })
@@ -116,6 +121,7 @@ impl KernelPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
         KernelPass(Program::new(
             device,
+            b,
             "kernel.wgsl",
             &[(Uniform, &b.params), (Read, &b.pos0), (Read, &b.offsets), (Read, &b.nbr), (Read, &b.active), (ReadWrite, &b.kern)],
         ))
@@ -139,6 +145,7 @@ impl LoadingPass {
     pub fn new(device: &wgpu::Device, b: &Buffers, n_bodies: u32, body_groups: u32) -> Self {
         let program = Program::new(
             device,
+            b,
             "loading.wgsl",
             &[
                 (Uniform, &b.params),
@@ -173,6 +180,7 @@ impl DeformationPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
         DeformationPass(Program::new(
             device,
+            b,
             "deformation.wgsl",
             &[
                 (Uniform, &b.params),
@@ -204,6 +212,7 @@ impl StressPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
         StressPass(Program::new(
             device,
+            b,
             "stress.wgsl",
             &[
                 (Uniform, &b.params),
@@ -243,6 +252,7 @@ impl ForcePass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
         ForcePass(Program::new(
             device,
+            b,
             "force.wgsl",
             &[
                 (Uniform, &b.params),
@@ -278,6 +288,7 @@ impl PositionPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
         PositionPass(Program::new(
             device,
+            b,
             "position.wgsl",
             &[
                 (Uniform, &b.params),

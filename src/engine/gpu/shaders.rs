@@ -5,8 +5,12 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// Fragments appended to some passes: source, the pass files that take it.
-const FRAGMENTS: [(&str, &[&str]); 2] = [
+const FRAGMENTS: [(&str, &[&str]); 3] = [
     (include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"]),
+    (
+        include_str!("../../../shaders/neighbours.wgsl"),
+        &["kernel.wgsl", "deformation.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"],
+    ),
     (include_str!("../../../shaders/em.wgsl"), &["loading.wgsl"]),
 ];
 
@@ -21,6 +25,9 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
     ("fracture.wgsl", include_str!("../../../shaders/fracture.wgsl"), &["decide", "apply"]),
     ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),
 ];
+
+/// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::buffers::NeighbourList).
+pub const NBR_PACKED: &str = "NBR_PACKED";
 
 /// The full source of a pass shader (`common.wgsl` first, then the pass, then its fragments).
 pub fn source(file: &str) -> String {
