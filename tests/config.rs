@@ -66,6 +66,32 @@ fn model_presets() {
     assert!(c.model.random_initial_damage && !c.model.plastic_work_heating);
 }
 
+/// `numerics.hourglass_length = l` sets the coefficient `(l / h)^2` at each resolution (h = h_over_dx dx), so
+/// that the penalty's length stays fixed under refinement; a resolved config.toml carries both keys and
+/// reads back; keys that disagree, a non-positive length, or a length with `shepard` are refused by name.
+#[test]
+fn hourglass_length_sets_the_coefficient_per_resolution() {
+    let l = 0.3f64.sqrt() * 1.3 * 0.125e-3;
+    for (dx, want) in [(0.125e-3, 0.3), (0.0625e-3, 1.2), (0.03125e-3, 4.8)] {
+        let c = parse("", &[&format!("bar.dx={dx}"), &format!("numerics.hourglass_length={l}")]).unwrap();
+        assert!((c.hourglass - want).abs() < 1e-12 * want, "dx {dx}: coefficient {} (want {want})", c.hourglass);
+        assert_eq!(c.hourglass_length, Some(l));
+        let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+        assert_eq!(round, c);
+    }
+    // With units, at the default bar.dx (0.125 mm) and kernel.h_over_dx = 1.6.
+    let c = parse("", &["numerics.hourglass_length=0.089 mm", "kernel.h_over_dx=1.6"]).unwrap();
+    assert!((c.hourglass - (0.089f64 / (1.6 * 0.125)).powi(2)).abs() < 1e-12, "{}", c.hourglass);
+    let e = parse("", &["numerics.hourglass_length=0.089 mm", "numerics.hourglass=1"]).unwrap_err().0;
+    assert!(e.starts_with("numerics.hourglass = 1 and numerics.hourglass_length = 0.000089 m disagree"), "{e}");
+    assert_eq!(parse("", &["numerics.hourglass_length=0"]).unwrap_err().0, "numerics.hourglass_length = 0: must be positive");
+    let e = parse("", &["numerics.hourglass_length=0.089 mm", "kernel.mode=shepard"]).unwrap_err().0;
+    assert!(e.contains("(from numerics.hourglass_length) with kernel.mode = \"shepard\""), "{e}");
+    // Without the key the coefficient is the same at every resolution.
+    let c = parse("", &["bar.dx=0.0625e-3"]).unwrap();
+    assert_eq!((c.hourglass, c.hourglass_length), (0.3, None));
+}
+
 /// SPEC §12: the hourglass penalty is refused with the `shepard` kernel (it would act on the kernel's own
 /// surface error); the message names both keys. With `corrected` it is taken, and so is the viscosity.
 #[test]

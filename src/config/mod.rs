@@ -64,7 +64,12 @@ pub struct Config {
     /// `numerics.preset`: whose defaults the kernel mode and stabilisation took ([`NumericsPreset`]).
     pub numerics_preset: String,
     pub xsph_eps: f64,
+    /// The hourglass coefficient the engines use (from `numerics.hourglass_length` where that is given).
     pub hourglass: f64,
+    /// `numerics.hourglass_length` `l`: the coefficient follows the resolution as `(l / h)^2`, which keeps the
+    /// penalty's regularising length fixed under refinement (README "Refinement"); `None`: the coefficient
+    /// is `numerics.hourglass` at every resolution.
+    pub hourglass_length: Option<f64>,
     /// Monaghan artificial viscosity `(alpha, beta)` (0, 0 = off).
     pub viscosity_alpha: f64,
     pub viscosity_beta: f64,
@@ -225,6 +230,8 @@ impl Config {
 
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
         let hourglass = num.non_negative("hourglass", Dim::Dimensionless, preset.hourglass)?;
+        let hourglass_given = num.has("hourglass");
+        let hourglass_length = if num.has("hourglass_length") { Some(num.positive("hourglass_length", Dim::Length, 1.0)?) } else { None };
         let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
         let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
         let max_energy_residual = num.positive("max_energy_residual", Dim::Dimensionless, 0.05)?;
@@ -232,17 +239,14 @@ impl Config {
             "continuous" => Renormalisation::Continuous,
             _ => Renormalisation::Recompute,
         };
-        let hourglass_from = if num.has("hourglass") { String::new() } else { format!(" (the default of numerics.preset = \"{numerics_preset}\")") };
+        let hourglass_from = if hourglass_length.is_some() {
+            " (from numerics.hourglass_length)".to_string()
+        } else if hourglass_given {
+            String::new()
+        } else {
+            format!(" (the default of numerics.preset = \"{numerics_preset}\")")
+        };
         num.finish()?;
-        if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
-            // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
-            // itself is wrong near free surfaces, so the penalty would act on the kernel's own error.
-            return Err(ConfigError(format!(
-                "numerics.hourglass = {hourglass}{hourglass_from} with kernel.mode = \"shepard\": hourglass control needs kernel.mode = \"corrected\" \
-                 (with shepard, F is wrong near free surfaces and the penalty would act on the kernel's own error); set numerics.hourglass = 0 \
-                 or kernel.mode = \"corrected\" (numerics.preset = \"paper\" sets the paper's numerics as a whole)"
-            )));
-        }
 
         let (model_preset, model) = read_model(&top, &empty)?;
         let damage = read_damage(&top.section("damage", &empty)?)?;
@@ -265,6 +269,35 @@ impl Config {
                 (SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?), LoadingConfig::default())
             }
         };
+        let hourglass = match hourglass_length {
+            None => hourglass,
+            Some(l) => {
+                let dx = match &scene {
+                    SceneSpec::Bar(b) => b.dx,
+                    SceneSpec::Ring(r) => r.dx,
+                };
+                let from_length = (l / (h_over_dx * dx)).powi(2);
+                // A resolved config.toml carries both; they must agree.
+                if hourglass_given && (hourglass - from_length).abs() > 1e-9 * from_length {
+                    return Err(ConfigError(format!(
+                        "numerics.hourglass = {hourglass} and numerics.hourglass_length = {l} m disagree: the length gives the coefficient \
+                         (l / h)^2 = {from_length} at h = kernel.h_over_dx * dx = {} m; give one of them",
+                        h_over_dx * dx
+                    )));
+                }
+                from_length
+            }
+        };
+        if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
+            // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
+            // itself is wrong near free surfaces, so the penalty would act on the kernel's own error.
+            return Err(ConfigError(format!(
+                "numerics.hourglass = {hourglass}{hourglass_from} with kernel.mode = \"shepard\": hourglass control needs kernel.mode = \"corrected\" \
+                 (with shepard, F is wrong near free surfaces and the penalty would act on the kernel's own error); set numerics.hourglass = 0 \
+                 or kernel.mode = \"corrected\" (numerics.preset = \"paper\" sets the paper's numerics as a whole)"
+            )));
+        }
+
         let analysis = read_analysis(&top.section("analysis", &empty)?)?;
 
         let out = top.section("output", &empty)?;
@@ -289,6 +322,7 @@ impl Config {
             numerics_preset,
             xsph_eps,
             hourglass,
+            hourglass_length,
             viscosity_alpha,
             viscosity_beta,
             max_energy_residual,
@@ -352,6 +386,9 @@ impl Config {
         num.insert("preset".into(), self.numerics_preset.clone().into());
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
+        if let Some(l) = self.hourglass_length {
+            num.insert("hourglass_length".into(), l.into());
+        }
         num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
         num.insert("viscosity_beta".into(), self.viscosity_beta.into());
         num.insert("max_energy_residual".into(), self.max_energy_residual.into());
