@@ -67,15 +67,15 @@ fn model_presets() {
 }
 
 /// `numerics.hourglass_length = l` sets the coefficient `(l / h)^2` at each resolution (h = h_over_dx dx), so
-/// that the penalty's length stays fixed under refinement; a resolved config.toml carries both keys and
-/// reads back; keys that disagree, a non-positive length, or a length with `shepard` are refused by name.
+/// that the penalty's length stays fixed under refinement; the resolved config.toml (the coefficient) reads
+/// back as the same case; keys that disagree, a non-positive length, or a length with `shepard` are refused
+/// by name.
 #[test]
 fn hourglass_length_sets_the_coefficient_per_resolution() {
     let l = 0.3f64.sqrt() * 1.3 * 0.125e-3;
     for (dx, want) in [(0.125e-3, 0.3), (0.0625e-3, 1.2), (0.03125e-3, 4.8)] {
         let c = parse("", &[&format!("bar.dx={dx}"), &format!("numerics.hourglass_length={l}")]).unwrap();
         assert!((c.hourglass - want).abs() < 1e-12 * want, "dx {dx}: coefficient {} (want {want})", c.hourglass);
-        assert_eq!(c.hourglass_length, Some(l));
         let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
         assert_eq!(round, c);
     }
@@ -87,9 +87,33 @@ fn hourglass_length_sets_the_coefficient_per_resolution() {
     assert_eq!(parse("", &["numerics.hourglass_length=0"]).unwrap_err().0, "numerics.hourglass_length = 0: must be positive");
     let e = parse("", &["numerics.hourglass_length=0.089 mm", "kernel.mode=shepard"]).unwrap_err().0;
     assert!(e.contains("(from numerics.hourglass_length) with kernel.mode = \"shepard\""), "{e}");
-    // Without the key the coefficient is the same at every resolution.
-    let c = parse("", &["bar.dx=0.0625e-3"]).unwrap();
-    assert_eq!((c.hourglass, c.hourglass_length), (0.3, None));
+}
+
+/// The stabilised preset (the default) holds the penalty's length where that asks for more than its
+/// coefficient 0.3: the same at dx = 0.125 mm, (l / h)^2 at finer dx, 0.3 at coarser dx. An explicit
+/// coefficient, or the paper's numerics, take no length.
+#[test]
+fn the_default_penalty_keeps_its_length_below_dx_0_125_mm() {
+    use ringsph::config::HOURGLASS_LENGTH;
+    for (dx, want) in [(0.125e-3, 0.3), (0.0625e-3, 1.2), (0.03125e-3, 4.8), (0.25e-3, 0.3)] {
+        let c = parse("", &[&format!("bar.dx={dx}")]).unwrap();
+        assert!((c.hourglass - want).abs() < 1e-9 * want, "dx {dx}: coefficient {} (want {want})", c.hourglass);
+        if want > 0.3 {
+            assert_eq!(c.hourglass, (HOURGLASS_LENGTH / (1.3 * dx)).powi(2));
+        }
+        let round = Config::from_table(&toml::from_str(&c.to_toml()).unwrap(), "x").unwrap();
+        assert_eq!(round, c);
+    }
+    let c = parse("", &["bar.dx=0.0625e-3", "numerics.hourglass=0.5"]).unwrap();
+    assert_eq!(c.hourglass, 0.5);
+    let c = parse("", &["bar.dx=0.0625e-3", "numerics.preset=paper"]).unwrap();
+    assert_eq!(c.hourglass, 0.0);
+    let e = parse("", &["bar.dx=0.0625e-3", "kernel.mode=shepard"]).unwrap_err().0;
+    assert!(e.contains("(from the penalty length 0.0890 mm of numerics.preset = \"stabilised\") with kernel.mode = \"shepard\""), "{e}");
+    // The rings at their shipped 0.125 mm and refined.
+    let ring = "scene = \"ring\"\n";
+    assert_eq!(parse(ring, &[]).unwrap().hourglass, 0.3);
+    assert!((parse(ring, &["ring.dx=0.0625e-3"]).unwrap().hourglass - 1.2).abs() < 1e-9);
 }
 
 /// SPEC §12: the hourglass penalty is refused with the `shepard` kernel (it would act on the kernel's own

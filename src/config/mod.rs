@@ -8,7 +8,7 @@ mod reader;
 pub mod units;
 
 pub use loading::{CoilSpec, LoadingConfig};
-pub use numerics::NumericsPreset;
+pub use numerics::{NumericsPreset, HOURGLASS_LENGTH};
 
 use std::path::Path;
 
@@ -64,12 +64,11 @@ pub struct Config {
     /// `numerics.preset`: whose defaults the kernel mode and stabilisation took ([`NumericsPreset`]).
     pub numerics_preset: String,
     pub xsph_eps: f64,
-    /// The hourglass coefficient the engines use (from `numerics.hourglass_length` where that is given).
+    /// The hourglass coefficient the engines use: `numerics.hourglass`, or `(l / h)^2` of a penalty length
+    /// `l` (`numerics.hourglass_length`, or the preset's where that asks for more than its coefficient),
+    /// which keeps the penalty's regularising length fixed under refinement (README "What sets the neck").
+    /// The resolved config holds only the coefficient.
     pub hourglass: f64,
-    /// `numerics.hourglass_length` `l`: the coefficient follows the resolution as `(l / h)^2`, which keeps the
-    /// penalty's regularising length fixed under refinement (README "Refinement"); `None`: the coefficient
-    /// is `numerics.hourglass` at every resolution.
-    pub hourglass_length: Option<f64>,
     /// Monaghan artificial viscosity `(alpha, beta)` (0, 0 = off).
     pub viscosity_alpha: f64,
     pub viscosity_beta: f64,
@@ -239,7 +238,7 @@ impl Config {
             "continuous" => Renormalisation::Continuous,
             _ => Renormalisation::Recompute,
         };
-        let hourglass_from = if hourglass_length.is_some() {
+        let mut hourglass_from = if hourglass_length.is_some() {
             " (from numerics.hourglass_length)".to_string()
         } else if hourglass_given {
             String::new()
@@ -269,20 +268,28 @@ impl Config {
                 (SceneSpec::Bar(read_bar(&top.section("bar", &empty)?)?), LoadingConfig::default())
             }
         };
+        let h = h_over_dx
+            * match &scene {
+                SceneSpec::Bar(b) => b.dx,
+                SceneSpec::Ring(r) => r.dx,
+            };
+        // Without either key, the preset's length where its coefficient exceeds the preset's (finer scenes).
+        let (hourglass, hourglass_length) = match (hourglass_length, preset.hourglass_length) {
+            (None, Some(l)) if !hourglass_given && (l / h).powi(2) > hourglass => {
+                hourglass_from = format!(" (from the penalty length {:.4} mm of numerics.preset = \"{numerics_preset}\")", l * 1e3);
+                ((l / h).powi(2), Some(l))
+            }
+            _ => (hourglass, hourglass_length),
+        };
         let hourglass = match hourglass_length {
             None => hourglass,
             Some(l) => {
-                let dx = match &scene {
-                    SceneSpec::Bar(b) => b.dx,
-                    SceneSpec::Ring(r) => r.dx,
-                };
-                let from_length = (l / (h_over_dx * dx)).powi(2);
-                // A resolved config.toml carries both; they must agree.
+                let from_length = (l / h).powi(2);
+                // Given both, they must agree.
                 if hourglass_given && (hourglass - from_length).abs() > 1e-9 * from_length {
                     return Err(ConfigError(format!(
                         "numerics.hourglass = {hourglass} and numerics.hourglass_length = {l} m disagree: the length gives the coefficient \
-                         (l / h)^2 = {from_length} at h = kernel.h_over_dx * dx = {} m; give one of them",
-                        h_over_dx * dx
+                         (l / h)^2 = {from_length} at h = kernel.h_over_dx * dx = {h} m; give one of them"
                     )));
                 }
                 from_length
@@ -322,7 +329,6 @@ impl Config {
             numerics_preset,
             xsph_eps,
             hourglass,
-            hourglass_length,
             viscosity_alpha,
             viscosity_beta,
             max_energy_residual,
@@ -386,9 +392,6 @@ impl Config {
         num.insert("preset".into(), self.numerics_preset.clone().into());
         num.insert("xsph_eps".into(), self.xsph_eps.into());
         num.insert("hourglass".into(), self.hourglass.into());
-        if let Some(l) = self.hourglass_length {
-            num.insert("hourglass_length".into(), l.into());
-        }
         num.insert("viscosity_alpha".into(), self.viscosity_alpha.into());
         num.insert("viscosity_beta".into(), self.viscosity_beta.into());
         num.insert("max_energy_residual".into(), self.max_energy_residual.into());

@@ -10,18 +10,42 @@ use crate::scene::Renormalisation;
 pub struct NumericsPreset {
     pub name: &'static str,
     pub kernel_mode: KernelMode,
+    /// The hourglass coefficient; with `hourglass_length`, its floor.
     pub hourglass: f64,
+    /// Where the coefficient `(l / h)^2` of this penalty length exceeds `hourglass` (finer scenes), it is the
+    /// coefficient: the penalty's length, which sets the neck, then stays fixed under refinement (README
+    /// "What sets the neck").
+    pub hourglass_length: Option<f64>,
     pub renormalisation: Renormalisation,
 }
 
+/// The stabilised preset's penalty length: the coefficient 0.3 at `dx = 0.125 mm`, `h = 1.3 dx` (bar-5k and
+/// the rings), `l = h sqrt(0.3)`.
+pub const HOURGLASS_LENGTH: f64 = 8.900491559458949e-5;
+
 impl NumericsPreset {
     pub const STABILISED: NumericsPreset =
-        NumericsPreset { name: "stabilised", kernel_mode: KernelMode::Corrected, hourglass: 0.3, renormalisation: Renormalisation::Continuous };
+        NumericsPreset {
+            name: "stabilised",
+            kernel_mode: KernelMode::Corrected,
+            hourglass: 0.3,
+            hourglass_length: Some(HOURGLASS_LENGTH),
+            renormalisation: Renormalisation::Continuous,
+        };
     pub const PAPER: NumericsPreset =
-        NumericsPreset { name: "paper", kernel_mode: KernelMode::Shepard, hourglass: 0.0, renormalisation: Renormalisation::Recompute };
+        NumericsPreset { name: "paper", kernel_mode: KernelMode::Shepard, hourglass: 0.0, hourglass_length: None, renormalisation: Renormalisation::Recompute };
     pub const CHOICES: [&'static str; 2] = ["stabilised", "paper"];
 
     pub fn named(name: &str) -> NumericsPreset {
         if name == "paper" { Self::PAPER } else { Self::STABILISED }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_stabilised_length_is_the_coefficient_0_3_at_dx_0_125_mm() {
+        let h = 1.3 * 0.125e-3;
+        assert!(((super::HOURGLASS_LENGTH / h).powi(2) - 0.3).abs() < 1e-14);
     }
 }
