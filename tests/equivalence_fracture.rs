@@ -23,6 +23,23 @@ const TOL_KERNEL: f64 = 1e-5;
 /// Tolerance of the force pass that follows.
 const TOL: f64 = 1e-4;
 
+/// The state from which `small_bar(3.0, ...)` stretches at 200 m/s end to end with plastic strain 0.2, a
+/// tenth of its particles (seeded) just below `D_c`, so that several fail within a few tens of steps.
+fn failing_bar_state(scene: &Scene) -> State {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut st = State::initial(scene);
+    for i in 0..scene.len() {
+        let x = scene.x0[i];
+        st.v[i] = [200.0 * (x[0] / 3e-3 - 0.5), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        st.ep[i] = 0.2;
+        if rng.random_bool(0.1) {
+            st.d[i] = scene.damage.d_c - rng.random_range(1e-4..3e-2);
+        }
+    }
+    st.dt = scene.stable_dt(100.0, 1.0);
+    st
+}
+
 /// The paper's numerics (shepard) and the shipped ones (corrected, hourglass control, F continuous across a
 /// renormalisation).
 const MODES: [&str; 2] = ["numerics.preset=paper", "numerics.preset=stabilised"];
@@ -154,17 +171,7 @@ fn steps_with_failures_match() {
         let scene = Arc::new(common::small_bar(3.0, &["model=model6", set]));
         let Some(mut gpu) = gpu_engine(&scene) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
-        let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut st = State::initial(&scene);
-        for i in 0..scene.len() {
-            let x = scene.x0[i];
-            st.v[i] = [200.0 * (x[0] / 3e-3 - 0.5), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-            st.ep[i] = 0.2;
-            if rng.random_bool(0.1) {
-                st.d[i] = scene.damage.d_c - rng.random_range(1e-4..3e-2);
-            }
-        }
-        st.dt = scene.stable_dt(100.0, 1.0);
+        let st = failing_bar_state(&scene);
         gpu.load(&st);
         cpu.load(&st);
         println!("{set}: {} particles, {} at D_c - delta, dt {:.3e} s", scene.len(), st.d.iter().filter(|&&d| d > 0.49).count(), st.dt);
@@ -353,17 +360,7 @@ fn packed_and_plain_neighbour_lists_agree_bit_for_bit() {
     assert_eq!(NeighbourList::of(&scene.pairs), NeighbourList::Packed);
     let Some(mut packed) = gpu_engine(&scene) else { return };
     let mut plain = GpuEngine::with_neighbours(scene.clone(), NeighbourList::Plain).expect("plain neighbour list");
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let mut st = State::initial(&scene);
-    for i in 0..scene.len() {
-        let x = scene.x0[i];
-        st.v[i] = [200.0 * (x[0] / 3e-3 - 0.5), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-        st.ep[i] = 0.2;
-        if rng.random_bool(0.1) {
-            st.d[i] = scene.damage.d_c - rng.random_range(1e-4..3e-2);
-        }
-    }
-    st.dt = scene.stable_dt(100.0, 1.0);
+    let st = failing_bar_state(&scene);
     packed.load(&st);
     plain.load(&st);
     packed.advance(100).unwrap();
