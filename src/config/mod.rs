@@ -228,8 +228,7 @@ impl Config {
         time.finish()?;
 
         let xsph_eps = num.checked("xsph_eps", Dim::Dimensionless, 0.5, |x| (0.0..=1.0).contains(&x), "must be in [0, 1]")?;
-        let hourglass = num.non_negative("hourglass", Dim::Dimensionless, preset.hourglass)?;
-        let hourglass_given = num.has("hourglass");
+        let hourglass = if num.has("hourglass") { Some(num.non_negative("hourglass", Dim::Dimensionless, 0.0)?) } else { None };
         let hourglass_length = if num.has("hourglass_length") { Some(num.positive("hourglass_length", Dim::Length, 1.0)?) } else { None };
         let viscosity_alpha = num.non_negative("viscosity_alpha", Dim::Dimensionless, 0.0)?;
         let viscosity_beta = num.non_negative("viscosity_beta", Dim::Dimensionless, 0.0)?;
@@ -237,13 +236,6 @@ impl Config {
         let renormalisation = match num.choice("renormalisation", &Renormalisation::CHOICES, preset.renormalisation.as_str())?.as_str() {
             "continuous" => Renormalisation::Continuous,
             _ => Renormalisation::Recompute,
-        };
-        let mut hourglass_from = if hourglass_length.is_some() {
-            " (from numerics.hourglass_length)".to_string()
-        } else if hourglass_given {
-            String::new()
-        } else {
-            format!(" (the default of numerics.preset = \"{numerics_preset}\")")
         };
         num.finish()?;
 
@@ -273,28 +265,7 @@ impl Config {
                 SceneSpec::Bar(b) => b.dx,
                 SceneSpec::Ring(r) => r.dx,
             };
-        // Without either key, the preset's length where its coefficient exceeds the preset's (finer scenes).
-        let (hourglass, hourglass_length) = match (hourglass_length, preset.hourglass_length) {
-            (None, Some(l)) if !hourglass_given && (l / h).powi(2) > hourglass => {
-                hourglass_from = format!(" (from the penalty length {:.4} mm of numerics.preset = \"{numerics_preset}\")", l * 1e3);
-                ((l / h).powi(2), Some(l))
-            }
-            _ => (hourglass, hourglass_length),
-        };
-        let hourglass = match hourglass_length {
-            None => hourglass,
-            Some(l) => {
-                let from_length = (l / h).powi(2);
-                // Given both, they must agree.
-                if hourglass_given && (hourglass - from_length).abs() > 1e-9 * from_length {
-                    return Err(ConfigError(format!(
-                        "numerics.hourglass = {hourglass} and numerics.hourglass_length = {l} m disagree: the length gives the coefficient \
-                         (l / h)^2 = {from_length} at h = kernel.h_over_dx * dx = {h} m; give one of them"
-                    )));
-                }
-                from_length
-            }
-        };
+        let (hourglass, hourglass_from) = preset.hourglass_at(hourglass, hourglass_length, h).map_err(ConfigError)?;
         if hourglass > 0.0 && kernel_mode == KernelMode::Shepard {
             // SPEC §12: the penalty compares a pair's separation with the one F predicts; with `shepard`, F
             // itself is wrong near free surfaces, so the penalty would act on the kernel's own error.

@@ -39,6 +39,31 @@ impl NumericsPreset {
     pub fn named(name: &str) -> NumericsPreset {
         if name == "paper" { Self::PAPER } else { Self::STABILISED }
     }
+
+    /// The hourglass coefficient at smoothing length `h` from `numerics.hourglass` (`coefficient`) and
+    /// `numerics.hourglass_length` (`length`), with where it came from for messages ("" when given): a
+    /// length gives `(l / h)^2` (a coefficient given beside it must agree), a coefficient alone is taken as
+    /// it is, and without either the preset's coefficient holds, or its length's where that is larger.
+    pub fn hourglass_at(&self, coefficient: Option<f64>, length: Option<f64>, h: f64) -> Result<(f64, String), String> {
+        let of = |l: f64| (l / h).powi(2);
+        match (coefficient, length, self.hourglass_length) {
+            (c, Some(l), _) => {
+                let from_length = of(l);
+                if let Some(c) = c.filter(|c| (c - from_length).abs() > 1e-9 * from_length) {
+                    return Err(format!(
+                        "numerics.hourglass = {c} and numerics.hourglass_length = {l} m disagree: the length gives the coefficient \
+                         (l / h)^2 = {from_length} at h = kernel.h_over_dx * dx = {h} m; give one of them"
+                    ));
+                }
+                Ok((from_length, " (from numerics.hourglass_length)".into()))
+            }
+            (Some(c), None, _) => Ok((c, String::new())),
+            (None, None, Some(l)) if of(l) > self.hourglass => {
+                Ok((of(l), format!(" (from the penalty length {:.4} mm of numerics.preset = \"{}\")", l * 1e3, self.name)))
+            }
+            (None, None, _) => Ok((self.hourglass, format!(" (the default of numerics.preset = \"{}\")", self.name))),
+        }
+    }
 }
 
 #[cfg(test)]

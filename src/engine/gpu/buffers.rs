@@ -142,12 +142,9 @@ pub const NO_WORKGROUPS: [u32; 4] = [0, 1, 1, 0];
 
 impl Buffers {
     /// Creates all buffers and uploads what never changes (reference positions, pairs with `nbr` laid out as
-    /// `neighbours` says, materials, prescribed velocities). The evolving state is uploaded by
-    /// `transfer::upload_state`.
+    /// `neighbours` says, which must fit the scene: `NeighbourList::fits`; materials, prescribed
+    /// velocities). The evolving state is uploaded by `transfer::upload_state`.
     pub fn new(gpu: &Gpu, scene: &Scene, params: &Params, neighbours: NeighbourList) -> Result<Buffers, String> {
-        if neighbours.is_packed() && !NeighbourList::fits(&scene.pairs) {
-            return Err(format!("scene {}: a neighbour offset j - i does not fit the packed (16-bit) neighbour list", scene.name));
-        }
         let n = scene.len() as u64;
         let npairs = scene.pairs.len() as u64;
         let max_binding = gpu.limits.max_storage_buffer_binding_size;

@@ -60,12 +60,19 @@ impl GpuEngine {
     /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
     pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
         let neighbours = NeighbourList::of(&scene.pairs);
-        Self::with_neighbours(scene, neighbours)
+        Self::build(scene, neighbours)
     }
 
     /// [`GpuEngine::new`] with the device's neighbour list laid out as `neighbours` says (`new` takes the
     /// packed list where it fits); `Err` if it is packed and does not fit.
     pub fn with_neighbours(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
+        if neighbours.is_packed() && !NeighbourList::fits(&scene.pairs) {
+            return Err(format!("scene {}: a neighbour offset j - i does not fit the packed (16-bit) neighbour list", scene.name));
+        }
+        Self::build(scene, neighbours)
+    }
+
+    fn build(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
         let gpu = device::open()?;
         let params = Params::new(&scene, 0.0);
         let buffers = Buffers::new(&gpu, &scene, &params, neighbours)?;

@@ -32,10 +32,7 @@ impl Program {
     /// The program of `file` with `bindings`; its override constants (the layout of `nbr`) from `b`.
     pub(super) fn new(device: &wgpu::Device, b: &Buffers, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
-        let source = shaders::source(file);
-        // Only a shader that declares the override may be given it.
-        let packed = [(shaders::NBR_PACKED, if b.neighbours.is_packed() { 1.0 } else { 0.0 })];
-        let constants: &[(&str, f64)] = if source.contains(&format!("override {}", shaders::NBR_PACKED)) { &packed } else { &[] };
+        let constants = shaders::overrides(file, b.neighbours.is_packed());
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
         assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
         let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
@@ -64,7 +61,7 @@ impl Program {
         });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(file),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
+            source: wgpu::ShaderSource::Wgsl(shaders::source(file).into()),
         });
         let pipelines = entries
             .iter()
@@ -74,7 +71,7 @@ impl Program {
                     layout: Some(&layout),
                     module: &module,
                     entry_point: Some(entry),
-                    compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+                    compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
                     cache: None,
                 })
             })

@@ -4,13 +4,13 @@
 /// Layouts and pure functions shared by every pass.
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
+/// The passes that loop over pairs: they take `neighbours.wgsl` and its override constant [`NBR_PACKED`].
+const PAIR_LOOPS: [&str; 6] = ["kernel.wgsl", "deformation.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"];
+
 /// Fragments appended to some passes: source, the pass files that take it.
 const FRAGMENTS: [(&str, &[&str]); 3] = [
     (include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"]),
-    (
-        include_str!("../../../shaders/neighbours.wgsl"),
-        &["kernel.wgsl", "deformation.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"],
-    ),
+    (include_str!("../../../shaders/neighbours.wgsl"), &PAIR_LOOPS),
     (include_str!("../../../shaders/em.wgsl"), &["loading.wgsl"]),
 ];
 
@@ -28,6 +28,11 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
 
 /// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::buffers::NeighbourList).
 pub const NBR_PACKED: &str = "NBR_PACKED";
+
+/// The override constants of pass `file` (only a shader that declares one may be given it).
+pub fn overrides(file: &str, packed: bool) -> Vec<(&'static str, f64)> {
+    if PAIR_LOOPS.contains(&file) { vec![(NBR_PACKED, if packed { 1.0 } else { 0.0 })] } else { Vec::new() }
+}
 
 /// The full source of a pass shader (`common.wgsl` first, then the pass, then its fragments).
 pub fn source(file: &str) -> String {
@@ -77,6 +82,15 @@ pub fn validate_all(device: &wgpu::Device) -> Result<(), String> {
 mod tests {
     use super::*;
     use crate::engine::gpu::layout;
+
+    /// Every pass that binds `nbr` takes `neighbours.wgsl` and its override, and no other does.
+    #[test]
+    fn the_pair_loops_are_the_passes_that_bind_nbr() {
+        for (file, body, _) in PASSES {
+            assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
+            assert_eq!(source(file).contains(&format!("override {NBR_PACKED}")), !overrides(file, true).is_empty(), "{file}");
+        }
+    }
 
     /// The constants the shaders repeat from `layout.rs` have the host's values.
     #[test]
