@@ -396,9 +396,8 @@ impl FractureWatch {
                 log.failed(scene, t, step0 + done, self.failures, f, || engine.observe()).map_err(|e| format!("the failure history ({} in the run directory): {e}", crate::output::failures::SPOOL))?;
                 self.failures = f;
                 if self.first.is_none() {
-                    let cuts = crate::analysis::fracture::cut_sections(scene, &engine.active_pairs());
-                    if !cuts.is_empty() {
-                        self.first = Some((t, cuts));
+                    if let Some(at) = crate::analysis::fracture::first_cut(scene, &engine.active_pairs()) {
+                        self.first = Some((t, at));
                     }
                 }
             }

@@ -283,6 +283,47 @@ fn ring_bins_follow_the_cut_planes() {
 }
 
 #[test]
+fn a_ring_is_cut_through_by_a_slanted_crack_at_any_angle() {
+    // Pairs across the surface theta = theta0 + k (z - z_c) removed near theta0 (a crack slanted over ~4
+    // angular planes): one cut opens the ring (one piece, cut through, no section free of pairs), a second
+    // one opposite makes two pieces. theta0 = pi puts the crack on atan2's branch, where the lift of
+    // analysis::fracture::cut_through changes by a turn; 0 on the branch of cut_sections' angles.
+    let scene = ring();
+    let dx = scene.numerics.dx;
+    let z: Vec<f64> = scene.x0.iter().map(|x| x[2]).collect();
+    let (zlo, zhi) = z.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let k = 4.0 * dx / (15.5e-3 * (zhi - zlo));
+    let rel = |i: usize, theta0: f64| wrap_to_pi(scene.x0[i][1].atan2(scene.x0[i][0]) - theta0 - k * (z[i] - 0.5 * (zlo + zhi)));
+    let whole = State::initial(&scene);
+    assert!(!ringsph::analysis::fracture::cut_through(&scene, &whole.active));
+    for theta0 in [0.0, 1.0, PI] {
+        let mut st = State::initial(&scene);
+        let cut = |st: &mut State, at: f64| {
+            for i in 0..scene.len() {
+                for kk in scene.pairs.range(i) {
+                    let j = scene.pairs.neighbours[kk] as usize;
+                    let (a, b) = (rel(i, at), rel(j, at));
+                    if (a > 0.0) != (b > 0.0) && a.abs() < 0.5 && b.abs() < 0.5 {
+                        st.active[kk / 32] &= !(1 << (kk % 32));
+                    }
+                }
+            }
+        };
+        cut(&mut st, theta0);
+        let f = |st: &State| ringsph::analysis::fracture::fragments(&scene, &st.active, 0.01);
+        assert!(ringsph::analysis::fracture::cut_sections(&scene, &st.active).is_empty(), "theta0 {theta0}");
+        assert_eq!(f(&st), 1, "theta0 {theta0}");
+        let at = ringsph::analysis::fracture::first_cut(&scene, &st.active).unwrap_or_else(|| panic!("theta0 {theta0}: not cut through"));
+        let off: Vec<f64> = at.iter().map(|&a| wrap_to_pi(a - theta0)).collect();
+        eprintln!("theta0 {theta0}: narrowest sections at {off:?} rad from it");
+        assert!(!off.is_empty() && off.iter().all(|o| o.abs() < 3.0 * dx / 15.5e-3), "{off:?}");
+        cut(&mut st, theta0 + PI);
+        assert_eq!(f(&st), 2, "theta0 {theta0}");
+        assert!(ringsph::analysis::fracture::cut_through(&scene, &st.active));
+    }
+}
+
+#[test]
 fn ring_uniform_expansion_is_flat_and_a_planted_neck_is_found() {
     let scene = ring();
     let b = bins(&scene);

@@ -260,9 +260,8 @@ fn advance(engine: &mut dyn Engine, batched: &Scene, members: &mut [Member], ste
             m.rs.failure_log.failed(&m.scene, t, step0 + done, w.failures, own, || sub.clone()).map_err(|e| format!("{}: {e}", m.out.display()))?;
             w.failures = own;
             if w.first.is_none() {
-                let cuts = crate::analysis::fracture::cut_sections(&m.scene, &sub.active);
-                if !cuts.is_empty() {
-                    w.first = Some((t, cuts));
+                if let Some(at) = crate::analysis::fracture::first_cut(&m.scene, &sub.active) {
+                    w.first = Some((t, at));
                 }
             }
         }
