@@ -22,8 +22,8 @@ struct Params {
     dmg_t: f32,
     dmg_c: f32,
     dmg_ep_threshold: f32,
-    /// Initial spacing `dx` (SPEC §7's cone diameter).
-    dx: f32,
+    /// SPEC §7's cone diameter at the failed particle [m] (`dx` in the SPEC; numerics.cone_diameter).
+    cone: f32,
     /// Half-width of the band about the cone's surface where the host's f64 decision is used (layout::CONE_BAND).
     cone_band: f32,
     /// Bodies with loading (SPEC §8; 0: no loading pass, no body force).

@@ -58,9 +58,10 @@ fn rel_pos(a: u32, b: u32) -> vec3f {
 }
 
 /// Margins of the cone test for `j` seen from `i` behind `f`, `axis = X_f - X_i`, `rel = X_j - X_i`:
-/// `(s - |axis|, rho - (dx/2) s / |axis|)`; `j` is hidden when the first is > 0 and the second <= 0
-/// (SPEC §7; mirrors physics::fracture::hidden_behind, and gpu::fracture::cone_margins on the host).
-fn cone_margins(axis: vec3f, rel: vec3f, dx: f32) -> vec2f {
+/// `(s - |axis|, rho - (c/2) s / |axis|)`, `c` the cone's diameter at `f`; `j` is hidden when the first is
+/// > 0 and the second <= 0 (SPEC §7; mirrors physics::fracture::hidden_behind, and gpu::fracture::cone_margins
+/// on the host).
+fn cone_margins(axis: vec3f, rel: vec3f, c: f32) -> vec2f {
     let d = length(axis);
     if (d <= 0.0) {
         return vec2f(-1.0, 1.0);
@@ -68,7 +69,7 @@ fn cone_margins(axis: vec3f, rel: vec3f, dx: f32) -> vec2f {
     let a = axis / d;
     let s = dot(rel, a);
     let rho = length(rel - a * s);
-    return vec2f(s - d, rho - 0.5 * dx * s / d);
+    return vec2f(s - d, rho - 0.5 * c * s / d);
 }
 
 /// The host's decision for `j` (slot `js` of `i`'s row) behind `f` (slot `fs`): 0 visible, 1 hidden, NONE if
@@ -98,7 +99,7 @@ fn cone_lookup(i: u32, fs: u32, js: u32) -> u32 {
 /// are clear: visible if `s - d <= -band` or `rho - bound >= band`, hidden if `s - d >= band` and
 /// `rho - bound <= -band`; otherwise the host's f64 decision does.
 fn hidden(i: u32, f: u32, kif: u32, kj: u32, axis: vec3f) -> bool {
-    let m = cone_margins(axis, rel_pos(i, neighbour(i, kj)), params.dx);
+    let m = cone_margins(axis, rel_pos(i, neighbour(i, kj)), params.cone);
     let band = params.cone_band;
     let visible = m.x <= -band || m.y >= band;
     let behind = m.x >= band && m.y <= -band;

@@ -103,16 +103,20 @@ fn with_the_shipped_numerics_and_a_fast_damage_law_the_bar_breaks_cleanly_at_the
         "bar-5k model6, S/20, shipped numerics: first fracture at {:?} s, at x = {:?} m; {} fragments, {} failed particles, energy residual {:.2e}",
         s.first_fracture_time_s, s.first_fracture_at, s.fragments, s.failed_particles, s.energy_residual
     );
-    // Measured: 26.27 us at x = 10.875 mm, 2 fragments, 83 failed, residual 1.7e-4 (with F recomputed after
-    // each renormalisation, S/10: 18.4 us and 146 failed against 28.4 us and 99 failed).
+    // Measured: 15.145 us at x = 10.875 mm, 2 fragments, 59 failed, residual 1.7e-4 (with SPEC §7's cone,
+    // numerics.cone_diameter = 1: 26.27 us and 83 failed, the last links being diagonal pairs at the kernel's
+    // edge; README "What the crack criterion sees").
     let t_f = s.first_fracture_time_s.expect("the bar breaks");
     assert!(!s.first_fracture_at.is_empty() && s.first_fracture_at.iter().all(|x| (x - 11e-3).abs() < 1e-3), "first cut within 1 mm of mid-length");
     assert_eq!(s.fragments, 2);
     assert!(s.failed_particles < 200, "no cascade: {} failed", s.failed_particles);
     assert!(s.energy_residual < 1e-3, "{:.2e}", s.energy_residual);
-    // The strain outside the neck stops after fracture (measured 0.1640 from 20 us to the end).
-    let a = at_time(&run, "outside_ep", t_f);
+    // The strain outside the neck stops once the release from the cut has reached it: the neck's load is
+    // below 10% 0.7 us after the cut (benches/neck_force.py), and the quarter-length section is 5.5 mm away,
+    // 1.1 us at the bar wave speed sqrt(E / rho) = 5.1 km/s. Measured: 0.1213 3 us before the cut, 0.16376
+    // 3 us after it and at the end.
+    let (before, a) = (at_time(&run, "outside_ep", t_f - 3e-6), at_time(&run, "outside_ep", t_f + 3e-6));
     let b = *run.column("outside_ep").last().unwrap();
-    println!("outside_ep from first fracture to the end: {a:.5} -> {b:.5}");
-    assert!(t_f < 30e-6 && (b / a - 1.0).abs() < 0.01);
+    println!("outside_ep 3 us before the first fracture, 3 us after it, at the end: {before:.5}, {a:.5}, {b:.5}");
+    assert!(t_f < 30e-6 && a / before > 1.1 && (b / a - 1.0).abs() < 0.01);
 }

@@ -248,64 +248,75 @@ fn cone_table_covers_what_f32_cannot_decide() {
     use ringsph::engine::gpu::layout::CONE_BAND;
     use ringsph::physics::fracture::hidden_behind;
     type V = [f32; 3];
-    fn margins(axis: V, rel: V, dx: f32, fma: bool) -> (f32, f32) {
+    fn margins(axis: V, rel: V, c: f32, fma: bool) -> (f32, f32) {
         let dot = |a: V, b: V| if fma { a[2].mul_add(b[2], a[1].mul_add(b[1], a[0] * b[0])) } else { a[0] * b[0] + a[1] * b[1] + a[2] * b[2] };
         let d = dot(axis, axis).sqrt();
         let a = axis.map(|x| x / d);
         let s = dot(rel, a);
         let p: V = std::array::from_fn(|k| if fma { (-a[k]).mul_add(s, rel[k]) } else { rel[k] - a[k] * s });
-        (s - d, dot(p, p).sqrt() - 0.5 * dx * s / d)
+        (s - d, dot(p, p).sqrt() - 0.5 * c * s / d)
     }
-    let cfg = Config::shipped("bar-5k", &[]).unwrap();
-    let scene = cfg.build_scene();
-    let (n, dx, pairs) = (scene.len(), scene.numerics.dx, &scene.pairs);
-    let table = cone_table(&scene).unwrap();
-    // buffers.rs: X - (bounding-box centre), as f32 hi + f32 lo.
-    let c: [f64; 3] = std::array::from_fn(|a| {
-        let (lo, hi) = scene.x0.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[a]), h.max(x[a])));
-        0.5 * (lo + hi)
-    });
-    let hi: Vec<V> = scene.x0.iter().map(|x| std::array::from_fn(|a| (x[a] - c[a]) as f32)).collect();
-    let lo: Vec<V> = scene.x0.iter().zip(&hi).map(|(x, h)| std::array::from_fn(|a| ((x[a] - c[a]) - h[a] as f64) as f32)).collect();
-    let rel = |a: usize, b: usize| -> V { std::array::from_fn(|k| (hi[b][k] - hi[a][k]) + (lo[b][k] - lo[a][k])) };
-    let v = |i: usize| Vector3::from(scene.x0[i]);
-    let band = (CONE_BAND * dx) as f32;
-    let (mut looked_up, mut worst, mut triples) = (0usize, 0.0f64, 0usize);
-    for i in 0..n {
-        let row = &pairs.neighbours[pairs.range(i)];
-        let entries = &table[n + 1 + table[i] as usize..n + 1 + table[i + 1] as usize];
-        for (fs, &f) in row.iter().enumerate() {
-            for (js, &j) in row.iter().enumerate() {
-                if j == f {
-                    continue;
-                }
-                triples += 1;
-                let want = hidden_behind(v(i), v(f as usize), v(j as usize), dx);
-                let (ms64, mr64) = cone_margins(v(i), v(f as usize), v(j as usize), dx);
-                for fma in [false, true] {
-                    let (ms, mr) = margins(rel(i, f as usize), rel(i, j as usize), dx as f32, fma);
-                    worst = worst.max((ms as f64 - ms64).abs().max((mr as f64 - mr64).abs()) / dx);
-                    if ms <= -band || mr >= band || (ms >= band && mr <= -band) {
-                        assert_eq!(ms > 0.0 && mr <= 0.0, want, "triple ({i}, {f}, {j}) decided clear of the band, wrongly");
-                    } else {
-                        let key = ((fs as u32) << 15) | js as u32;
-                        let e = entries.binary_search_by_key(&key, |e| e >> 1).unwrap_or_else(|_| panic!("triple ({i}, {f}, {j}) not in the table"));
-                        assert_eq!(entries[e] & 1 == 1, want);
-                        looked_up += !fma as usize;
+    // SPEC §7's cone (diameter dx: many lattice triples on its surface, decided by the table) and the
+    // stabilised preset's (numerics::CONE_SPHERE dx).
+    for sets in [&["numerics.cone_diameter=1"][..], &[]] {
+        check_cone_table(sets);
+    }
+    fn check_cone_table(sets: &[&str]) {
+        let cfg = Config::shipped("bar-5k", &sets.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let scene = cfg.build_scene();
+        let (n, dx, cone, pairs) = (scene.len(), scene.numerics.dx, scene.numerics.cone_diameter, &scene.pairs);
+        let table = cone_table(&scene).unwrap();
+        // buffers.rs: X - (bounding-box centre), as f32 hi + f32 lo.
+        let c: [f64; 3] = std::array::from_fn(|a| {
+            let (lo, hi) = scene.x0.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x[a]), h.max(x[a])));
+            0.5 * (lo + hi)
+        });
+        let hi: Vec<V> = scene.x0.iter().map(|x| std::array::from_fn(|a| (x[a] - c[a]) as f32)).collect();
+        let lo: Vec<V> = scene.x0.iter().zip(&hi).map(|(x, h)| std::array::from_fn(|a| ((x[a] - c[a]) - h[a] as f64) as f32)).collect();
+        let rel = |a: usize, b: usize| -> V { std::array::from_fn(|k| (hi[b][k] - hi[a][k]) + (lo[b][k] - lo[a][k])) };
+        let v = |i: usize| Vector3::from(scene.x0[i]);
+        let band = (CONE_BAND * dx) as f32;
+        let (mut looked_up, mut worst, mut triples) = (0usize, 0.0f64, 0usize);
+        for i in 0..n {
+            let row = &pairs.neighbours[pairs.range(i)];
+            let entries = &table[n + 1 + table[i] as usize..n + 1 + table[i + 1] as usize];
+            for (fs, &f) in row.iter().enumerate() {
+                for (js, &j) in row.iter().enumerate() {
+                    if j == f {
+                        continue;
+                    }
+                    triples += 1;
+                    let want = hidden_behind(v(i), v(f as usize), v(j as usize), cone);
+                    let (ms64, mr64) = cone_margins(v(i), v(f as usize), v(j as usize), cone);
+                    for fma in [false, true] {
+                        let (ms, mr) = margins(rel(i, f as usize), rel(i, j as usize), cone as f32, fma);
+                        worst = worst.max((ms as f64 - ms64).abs().max((mr as f64 - mr64).abs()) / dx);
+                        if ms <= -band || mr >= band || (ms >= band && mr <= -band) {
+                            assert_eq!(ms > 0.0 && mr <= 0.0, want, "triple ({i}, {f}, {j}) decided clear of the band, wrongly");
+                        } else {
+                            let key = ((fs as u32) << 15) | js as u32;
+                            let e = entries.binary_search_by_key(&key, |e| e >> 1).unwrap_or_else(|_| panic!("triple ({i}, {f}, {j}) not in the table"));
+                            assert_eq!(entries[e] & 1 == 1, want);
+                            looked_up += !fma as usize;
+                        }
                     }
                 }
             }
         }
+        let entries = table.len() - n - 1;
+        println!("bar-5k, cone {:.4} dx: {triples} triples, {entries} in the cone table, {looked_up} undecided in f32; max |m32 - m64| {worst:.2e} dx (band {CONE_BAND:.0e} dx)", cone / dx);
+        assert!(worst < 0.1 * CONE_BAND);
+        if sets.is_empty() {
+            assert!((cone / dx - ringsph::config::numerics::CONE_SPHERE).abs() < 1e-12, "the default cone is the stabilised preset's");
+        } else {
+            assert!(looked_up > 0, "SPEC's cone puts lattice triples on its surface");
+        }
     }
-    let entries = table.len() - n - 1;
-    println!("bar-5k: {triples} triples, {entries} in the cone table, {looked_up} undecided in f32; max |m32 - m64| {worst:.2e} dx (band {CONE_BAND:.0e} dx)");
-    assert!(worst < 0.1 * CONE_BAND);
-    assert!(looked_up > 0);
 }
 
 /// bar-5k on the shipped numerics to just after it breaks, through the runner on both engines: every series
-/// column within 1e-3 up to the first failure (measured: <= 6.2e-4, the stabilisation work; the rest
-/// <= 6e-4), the first fracture at the same time to the gpu engine's resolution (it looks for cuts once
+/// column within 1e-3 up to the first failure (measured: <= 6.8e-4, zero_energy_max; the stabilisation
+/// work 6.3e-4), the first fracture at the same time to the gpu engine's resolution (it looks for cuts once
 /// per submission of `check_every` steps, the cpu engine every step) and place, the same fragments and the
 /// failed particles within 2%. About two minutes on lavapipe.
 #[test]
@@ -317,7 +328,8 @@ fn bar_5k_breaks_alike_on_both_engines() {
     }
     // The shipped numerics (corrected, hourglass control, F continuous across renormalisation) with a twenty
     // times faster damage law and 500 m/s, so that the bar breaks within a short run (measured on cpu: first
-    // fracture 14.0 us, 3 fragments, 287 failed); with the specified damage law it does not break in 100 us.
+    // fracture 7.87 us at the defect, 207 failed by 15 us); with the specified damage law it does not break
+    // in 100 us.
     let sets = ["damage.S=\"0.03125 MPa\"", "bar.v_end=\"500 m/s\"", "time.end=\"15 us\""];
     let cpu = common::run_case("bar-5k", &sets, EngineKind::Cpu, None, "break-cpu");
     let gpu = common::run_case("bar-5k", &sets, EngineKind::Gpu, None, "break-gpu");
@@ -325,10 +337,12 @@ fn bar_5k_breaks_alike_on_both_engines() {
     println!("cpu: first fracture {:?} at {:?}, {} failed; gpu: {:?} at {:?}, {} failed", c.first_fracture_time_s, c.first_fracture_at, c.failed_particles, g.first_fracture_time_s, g.first_fracture_at, g.failed_particles);
     let (Some(tc), Some(tg)) = (c.first_fracture_time_s, g.first_fracture_time_s) else { panic!("the bar breaks within the run on both engines") };
     println!("first fracture: gpu - cpu = {:.3e} s, gpu resolution {:.3e} s, cpu {:.3e} s", tg - tc, g.first_fracture_resolution_s, c.first_fracture_resolution_s);
-    assert!(tg >= tc - 1e-15 && tg - tc <= g.first_fracture_resolution_s + 1e-15, "first fracture at {tc:e} s (cpu), {tg:e} s (gpu)");
-    // The gpu engine looks for cuts once per submission, so by then it may see cuts the cpu engine saw later
-    // (here the bar breaks near both grips within 0.3 us): the cpu's first cuts are among the gpu's.
-    assert!(c.first_fracture_at.iter().all(|x| g.first_fracture_at.contains(x)), "{:?} vs {:?}", c.first_fracture_at, g.first_fracture_at);
+    // The gpu engine looks for the cut once per submission of `check_every` steps. The failures that lead to
+    // it are decided in f32 against f64 near D = D_c (below), so either engine can reach it a few steps
+    // first: the two times are within one submission of each other (measured: the gpu 10 cpu steps, 4.4e-8
+    // s, earlier; a submission is 2.8e-7 s), at the same sections.
+    assert!((tg - tc).abs() <= g.first_fracture_resolution_s + 1e-15, "first fracture at {tc:e} s (cpu), {tg:e} s (gpu)");
+    assert_eq!(c.first_fracture_at, g.first_fracture_at);
     // Up to the first failure the runs are the same computation in f64 and f32: every column agrees.
     let (fc, fg) = (cpu.column("failed_particles"), gpu.column("failed_particles"));
     let intact = fc.iter().zip(&fg).take_while(|(a, b)| **a == 0.0 && **b == 0.0).count();
@@ -340,9 +354,8 @@ fn bar_5k_breaks_alike_on_both_engines() {
         assert!(figure <= tol, "{name}: {figure}");
     }
     // After it, which particle fails at which step is decided in f32 against f64 near D = D_c, and the
-    // failures feed each other: measured 263 (cpu) against 262 (gpu) failed at the end, at most 3 apart in a
-    // row, end force 1.9% and neck strain 2.2e-3 apart over the run. The outcome agrees: the same fragments,
-    // failed particles within 2%.
+    // failures feed each other: measured 207 (cpu) against 206 (gpu) failed at the end, at most 3 apart in a
+    // row, 5 fragments on both. The outcome agrees: the same fragments, failed particles within 2%.
     let worst_rows = fc.iter().zip(&fg).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("failed particles: cpu {} gpu {}; largest difference in a row {worst_rows}; fragments {} / {}", c.failed_particles, g.failed_particles, c.fragments, g.fragments);
     assert_eq!(c.fragments, g.fragments);

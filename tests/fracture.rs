@@ -3,6 +3,7 @@
 mod common;
 
 use common::scripted_failure;
+use ringsph::analysis::fracture;
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, Pass};
 use ringsph::physics::damage::{initial_damage, DamageParams};
@@ -23,12 +24,10 @@ fn weibull_initial_damage_is_seeded_with_the_specs_moments() {
     }
 }
 
-#[test]
-fn one_failed_cross_section_leaves_diagonal_bridges() {
-    // SPEC §7's cone has a diameter of dx at the failed particle: a pair such as (0,0,0)-(2,1,1) (in units of
-    // dx, length 2.45 dx < 2h = 2.6 dx) passes beside every failed particle of one slab and survives, so one
-    // failed slab does not cut the bar. Two adjacent failed slabs do (next test).
-    let (scene, st, mid) = scripted_failure(1);
+/// One failed slab of the scripted bar pruned by the fracture pass with the config overrides `sets`: the
+/// pruned state and the active pairs that still join the two sides of it.
+fn one_failed_slab(sets: &[&str]) -> (std::sync::Arc<ringsph::scene::Scene>, ringsph::engine::State, usize) {
+    let (scene, st, mid) = common::scripted_failure_with(1, sets);
     let mut eng = CpuEngine::new(scene.clone());
     eng.load(&st);
     eng.run_pass(Pass::Fracture);
@@ -41,9 +40,74 @@ fn one_failed_cross_section_leaves_diagonal_bridges() {
             pruned.pair_active(k) && scene.x0[i][0] < plane - 1e-9 && scene.x0[j][0] > plane + 1e-9
         })
         .count();
-    println!("one failed slab of {}: {bridges} active pairs still bridge it", mid.len());
+    println!("{sets:?}: one failed slab of {}: {bridges} active pairs still bridge it", mid.len());
+    (scene, pruned, bridges)
+}
+
+#[test]
+fn one_failed_cross_section_leaves_diagonal_bridges_with_specs_cone() {
+    // SPEC §7's cone has a diameter of dx at the failed particle: a pair such as (0,0,0)-(2,1,1) (in units of
+    // dx, length 2.45 dx < 2h = 2.6 dx) passes beside every failed particle of one slab and survives (hiding
+    // it behind (1,1,1) needs a diameter of 1.2247 dx), so one failed slab does not cut the bar. Two
+    // adjacent failed slabs do (next test).
+    let (scene, pruned, bridges) = one_failed_slab(&["numerics.cone_diameter=1"]);
     assert!(bridges > 0);
-    assert!(ringsph::analysis::fracture::cut_sections(&scene, &pruned.active).is_empty());
+    assert!(fracture::cut_sections(&scene, &pruned.active).is_empty());
+    assert!(!fracture::cut_through(&scene, &pruned.active));
+    assert_eq!(fracture::fragments(&scene, &pruned.active, 0.01), 1);
+}
+
+#[test]
+fn the_stabilised_cone_cuts_the_bar_at_one_failed_cross_section() {
+    // numerics::CONE_SPHERE = (6/pi)^(1/3) = 1.2407 dx, the sphere of a particle's volume, hides the diagonal
+    // pairs that SPEC's dx leaves (previous test): the failed slab alone cuts the bar, at the planes on
+    // either side of it. (The scripted bar is otherwise the paper's numerics, SPEC's cone included.)
+    let (scene, pruned, bridges) = one_failed_slab(&["numerics.preset=stabilised"]);
+    assert!((scene.numerics.cone_diameter / scene.numerics.dx - ringsph::config::numerics::CONE_SPHERE).abs() < 1e-12);
+    assert_eq!(bridges, 0);
+    let dx = scene.numerics.dx;
+    let cuts = fracture::cut_sections(&scene, &pruned.active);
+    assert_eq!(cuts, fracture::first_cut(&scene, &pruned.active).unwrap());
+    assert_eq!(cuts.len(), 2, "{cuts:?}");
+    assert!(cuts.iter().all(|&x| x > 11.9 * dx && x < 13.1 * dx), "{cuts:?}");
+    assert_eq!(fracture::fragments(&scene, &pruned.active, 0.01), 2);
+}
+
+#[test]
+fn a_slanted_crack_cuts_the_bar_though_every_section_is_crossed() {
+    // Every pair across the plane x = x_c + 1.5 (y - y_c) removed (a crack at 56 degrees to the axis, over
+    // 1.5 mm of the 3 mm bar): two pieces, yet every cross-section x = k dx is still crossed by pairs on
+    // either side of the crack, so SPEC §11's section criterion alone does not see the cut.
+    let scene = common::small_bar(3.0, &["model=model6"]);
+    let (lo, hi) = ringsph::scene::bounds(&scene.x0).unwrap();
+    let (xc, yc) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+    let side = |i: usize| scene.x0[i][0] - xc - 1.5 * (scene.x0[i][1] - yc) > 0.0;
+    let mut st = ringsph::engine::State::initial(&scene);
+    let mut crossing = Vec::new();
+    for i in 0..scene.len() {
+        for k in scene.pairs.range(i) {
+            if side(i) != side(scene.pairs.neighbours[k] as usize) {
+                st.active[k / 32] &= !(1 << (k % 32));
+                crossing.push(k);
+            }
+        }
+    }
+    assert!(fracture::cut_sections(&scene, &st.active).is_empty());
+    assert_eq!(fracture::fragments(&scene, &st.active, 0.01), 2);
+    let at = fracture::first_cut(&scene, &st.active).expect("cut through");
+    let span = 1.5 * (hi[1] - lo[1]);
+    println!("slanted crack: {} directed pairs removed; narrowest sections {at:?} (crack over x_c +- {:.2e} m)", crossing.len(), 0.5 * span);
+    assert!(!at.is_empty() && at.iter().all(|&x| (x - xc).abs() <= 0.5 * span), "{at:?}");
+    // One pair (both directions) left across the crack: whole again.
+    let k = crossing[crossing.len() / 2];
+    let i = (0..scene.len()).find(|&i| scene.pairs.range(i).contains(&k)).unwrap();
+    let j = scene.pairs.neighbours[k] as usize;
+    for kk in [k, scene.pairs.find(j, i as u32).unwrap()] {
+        st.active[kk / 32] |= 1 << (kk % 32);
+    }
+    assert_eq!(fracture::fragments(&scene, &st.active, 0.01), 1);
+    assert!(!fracture::cut_through(&scene, &st.active));
+    assert!(fracture::first_cut(&scene, &st.active).is_none());
 }
 
 #[test]
@@ -72,11 +136,12 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
     }
     println!("failing {} particles removed {} directed pairs", mid.len(), removed);
     // The cut: no active pair crosses the failed slabs (the planes before, between and after them).
-    let cuts = ringsph::analysis::fracture::cut_sections(&scene, &pruned.active);
+    let cuts = fracture::cut_sections(&scene, &pruned.active);
     let dx = scene.numerics.dx;
     assert_eq!(cuts.len(), 3, "{cuts:?}");
     assert!(cuts.iter().all(|&x| x > 11.9 * dx && x < 14.1 * dx), "{cuts:?}");
-    assert_eq!(ringsph::analysis::fracture::fragments(&scene, &pruned.active, 0.01), 2);
+    assert_eq!(fracture::first_cut(&scene, &pruned.active), Some(cuts));
+    assert_eq!(fracture::fragments(&scene, &pruned.active, 0.01), 2);
     eng.advance(200).unwrap();
     let st = eng.snapshot();
     let p1 = common::momentum(&scene, &st);
@@ -88,4 +153,51 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
         assert!(st.s[f].iter().all(|&c| c == 0.0) && st.p[f] == 0.0);
         assert_eq!(st.v[f], pruned.v[f]);
     }
+}
+
+#[test]
+fn on_the_ring_one_failed_particle_per_circle_leaves_bridges_with_either_cone() {
+    // The ring's circles start at random angles (SPEC §9), so a band one particle wide (the particle of each
+    // circle nearest an angle) is staggered, and pairs pass between its particles whatever the cone: the
+    // stabilised cone leaves fewer than SPEC's (measured on 5kv: 99 and 54), neither cuts; a band two
+    // particles wide cuts with both.
+    use ringsph::analysis::necks::wrap_to_pi;
+    let mut bridges = Vec::new();
+    for cone in ["1", "1.2407009817988002"] {
+        let cfg = ringsph::config::Config::shipped("5kv", &[format!("numerics.cone_diameter={cone}")]).unwrap();
+        let scene = std::sync::Arc::new(cfg.build_scene());
+        let off = |i: usize| wrap_to_pi(scene.x0[i][1].atan2(scene.x0[i][0]) - 1.0);
+        for width in [1.0, 2.0] {
+            let mut st = ringsph::engine::State::initial(&scene);
+            for i in 0..scene.len() {
+                // This particle's circle: `int(2 pi r / dx)` particles (scene::ring::layout).
+                let count = (std::f64::consts::TAU * scene.x0[i][0].hypot(scene.x0[i][1]) / scene.numerics.dx).floor();
+                let spacing = std::f64::consts::TAU / count;
+                if (-0.5 * width * spacing..0.5 * width * spacing).contains(&off(i)) {
+                    st.failed[i] = true;
+                    st.d[i] = 0.5;
+                }
+            }
+            let mut eng = CpuEngine::new(scene.clone());
+            eng.load(&st);
+            eng.run_pass(Pass::Fracture);
+            let p = eng.snapshot();
+            let across = (0..scene.len())
+                .flat_map(|i| scene.pairs.range(i).map(move |k| (i, k)))
+                .filter(|&(i, k)| {
+                    let oj = off(scene.pairs.neighbours[k] as usize);
+                    p.pair_active(k) && off(i) < 0.0 && oj > 0.0 && oj < 0.1
+                })
+                .count();
+            let cut = fracture::cut_through(&scene, &p.active);
+            println!("5kv, cone {cone} dx, a band {width} particle(s) wide: {across} active pairs across it, cut through {cut}");
+            if width == 1.0 {
+                assert!(across > 0 && !cut);
+                bridges.push(across);
+            } else {
+                assert!(across == 0 && cut);
+            }
+        }
+    }
+    assert!(bridges[1] < bridges[0], "{bridges:?}");
 }

@@ -3,7 +3,7 @@
 
 mod geometry;
 pub mod loading;
-mod numerics;
+pub mod numerics;
 mod reader;
 pub mod units;
 
@@ -76,6 +76,8 @@ pub struct Config {
     pub max_energy_residual: f64,
     /// `numerics.renormalisation` (SPEC §12).
     pub renormalisation: Renormalisation,
+    /// `numerics.cone_diameter`: SPEC §7's cone diameter at the failed particle [dx].
+    pub cone_diameter: f64,
     pub model_preset: Option<String>,
     pub model: ModelSwitches,
     pub damage: DamageParams,
@@ -237,6 +239,7 @@ impl Config {
             "continuous" => Renormalisation::Continuous,
             _ => Renormalisation::Recompute,
         };
+        let cone_diameter = num.checked("cone_diameter", Dim::Dimensionless, preset.cone_diameter, |x| x > 0.0 && x <= 3.0, "must be in (0, 3] (units of dx)")?;
         num.finish()?;
 
         let (model_preset, model) = read_model(&top, &empty)?;
@@ -304,6 +307,7 @@ impl Config {
             viscosity_beta,
             max_energy_residual,
             renormalisation,
+            cone_diameter,
             model_preset,
             model,
             damage,
@@ -337,6 +341,7 @@ impl Config {
             SceneSpec::Ring(r) => crate::scene::ring::build(r, &self.settings(), self.loading.radial_velocity, self.loading.spec()),
         };
         scene.numerics.renormalisation = self.renormalisation;
+        scene.numerics.cone_diameter = self.cone_diameter * scene.numerics.dx;
         scene
     }
 
@@ -367,6 +372,7 @@ impl Config {
         num.insert("viscosity_beta".into(), self.viscosity_beta.into());
         num.insert("max_energy_residual".into(), self.max_energy_residual.into());
         num.insert("renormalisation".into(), self.renormalisation.as_str().into());
+        num.insert("cone_diameter".into(), self.cone_diameter.into());
         let mut model = match tab(&self.model) {
             toml::Value::Table(t) => t,
             _ => unreachable!(),

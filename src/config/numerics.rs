@@ -17,11 +17,18 @@ pub struct NumericsPreset {
     /// "What sets the neck").
     pub hourglass_length: Option<f64>,
     pub renormalisation: Renormalisation,
+    /// The diameter of SPEC §7's visibility cone at the failed particle, in units of `dx`.
+    pub cone_diameter: f64,
 }
 
 /// The stabilised preset's penalty length: the coefficient 0.3 at `dx = 0.125 mm`, `h = 1.3 dx` (bar-5k and
 /// the rings), `l = h sqrt(0.3)`.
 pub const HOURGLASS_LENGTH: f64 = 8.900491559458949e-5;
+
+/// The stabilised preset's cone diameter [dx]: that of the sphere of a particle's volume `dx^3`,
+/// `(6 / pi)^(1/3)`. A failed cross-section then hides every pair that crosses it (SPEC §7's `dx` leaves the
+/// diagonal pairs such as (0,0,0)-(2,1,1) dx, which need 1.2247 dx: README "What the crack criterion sees").
+pub const CONE_SPHERE: f64 = 1.2407009817988002;
 
 impl NumericsPreset {
     pub const STABILISED: NumericsPreset =
@@ -31,9 +38,16 @@ impl NumericsPreset {
             hourglass: 0.3,
             hourglass_length: Some(HOURGLASS_LENGTH),
             renormalisation: Renormalisation::Continuous,
+            cone_diameter: CONE_SPHERE,
         };
-    pub const PAPER: NumericsPreset =
-        NumericsPreset { name: "paper", kernel_mode: KernelMode::Shepard, hourglass: 0.0, hourglass_length: None, renormalisation: Renormalisation::Recompute };
+    pub const PAPER: NumericsPreset = NumericsPreset {
+        name: "paper",
+        kernel_mode: KernelMode::Shepard,
+        hourglass: 0.0,
+        hourglass_length: None,
+        renormalisation: Renormalisation::Recompute,
+        cone_diameter: 1.0,
+    };
     pub const CHOICES: [&'static str; 2] = ["stabilised", "paper"];
 
     pub fn named(name: &str) -> NumericsPreset {
@@ -72,5 +86,11 @@ mod tests {
     fn the_stabilised_length_is_the_coefficient_0_3_at_dx_0_125_mm() {
         let h = 1.3 * 0.125e-3;
         assert!(((super::HOURGLASS_LENGTH / h).powi(2) - 0.3).abs() < 1e-14);
+    }
+
+    #[test]
+    fn the_stabilised_cone_is_the_sphere_of_a_particles_volume() {
+        let d = super::CONE_SPHERE;
+        assert!((std::f64::consts::PI / 6.0 * d.powi(3) - 1.0).abs() < 1e-14);
     }
 }

@@ -7,11 +7,12 @@ use crate::scene::Pairs;
 
 /// Is `j` hidden from `i` behind the failed particle `f`? With axis `a = (X_f - X_i)/|X_f - X_i|`,
 /// `s = (X_j - X_i).a` and `rho_j = |X_j - X_i - s a|`, `j` is hidden when `s > |X_f - X_i|` and
-/// `rho_j <= (dx/2) s / |X_f - X_i|`: a cone with apex at `i` and a cross-section of diameter `dx` at `f`
-/// (SPEC §7). On a lattice many triples lie exactly on the cone's surface (`rho_j = (dx/2) s/d`) or beside
-/// `f` (`s = d`); a tolerance of [`CONE_TOLERANCE`] `dx` decides them as the SPEC writes (`<=` hidden, `>` not)
-/// rather than by the rounding of the positions.
-pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f64) -> bool {
+/// `rho_j <= (c/2) s / |X_f - X_i|`: a cone with apex at `i` and a cross-section of diameter `c` at `f`
+/// (SPEC §7: `c = dx`, the initial spacing; `numerics.cone_diameter` sets another). On a lattice many
+/// triples lie exactly on the cone's surface (`rho_j = (c/2) s/d`) or beside `f` (`s = d`); a tolerance of
+/// [`CONE_TOLERANCE`] `c` decides them as the SPEC writes (`<=` hidden, `>` not) rather than by the
+/// rounding of the positions.
+pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, c: f64) -> bool {
     let axis = xf - xi;
     let d = axis.norm();
     if d <= 0.0 {
@@ -20,22 +21,23 @@ pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f
     let a = axis / d;
     let rel = xj - xi;
     let s = rel.dot(&a);
-    let tol = CONE_TOLERANCE * dx;
+    let tol = CONE_TOLERANCE * c;
     if s <= d + tol {
         return false;
     }
     let rho = (rel - a * s).norm();
-    rho <= 0.5 * dx * s / d + tol
+    rho <= 0.5 * c * s / d + tol
 }
 
-/// Geometric tolerance of the cone test, in units of `dx` (far below any distance that matters, far above
+/// Geometric tolerance of the cone test, in units of the cone's diameter (far below any distance that matters, far above
 /// the rounding of reference positions).
 pub const CONE_TOLERANCE: f64 = 1e-9;
 
 /// The CSR indices of every pair removed when the particles `failed` fail together, decided from the
 /// activity before the removal (`active(k)`), so the result does not depend on the order of the failures.
-/// Each removed pair appears in both directions. Sorted, without duplicates.
-pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], dx: f64) -> Vec<usize> {
+/// Each removed pair appears in both directions. Sorted, without duplicates. `cone`: the cone's diameter at
+/// the failed particle [m] (`Numerics::cone_diameter`).
+pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], cone: f64) -> Vec<usize> {
     let v = |i: usize| Vector3::new(x0[i][0], x0[i][1], x0[i][2]);
     let mut out = Vec::new();
     let mut remove = |i: usize, kij: usize, j: u32| {
@@ -55,7 +57,7 @@ pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) ->
             remove(f, kf, i as u32);
             for ki in pairs.range(i) {
                 let j = pairs.neighbours[ki];
-                if active(ki) && j as usize != f && hidden_behind(v(i), v(f), v(j as usize), dx) {
+                if active(ki) && j as usize != f && hidden_behind(v(i), v(f), v(j as usize), cone) {
                     remove(i, ki, j);
                 }
             }

@@ -52,6 +52,8 @@ pub struct Numerics {
     pub cfl: f64,
     /// What `F` does when a particle's kernel is renormalised after pair removal (SPEC §7, §12).
     pub renormalisation: Renormalisation,
+    /// Diameter of the visibility cone at the failed particle [m] (SPEC §7: `dx`; `numerics.cone_diameter`).
+    pub cone_diameter: f64,
 }
 
 /// Config `numerics.renormalisation` (SPEC §12): after pair removal changes a particle's kernel, `F` is
@@ -223,6 +225,7 @@ impl Scene {
                 viscosity: set.viscosity,
                 cfl: set.cfl,
                 renormalisation: Renormalisation::Recompute,
+                cone_diameter: dx,
             },
             x0: layout.x0,
             mass: vec![layout.mass; n],

@@ -215,7 +215,7 @@ impl CpuEngine {
         let failed = std::mem::take(&mut self.newly_failed);
         let sc = self.scene.clone();
         let active = &self.active;
-        let removed = pairs_to_remove(&sc.pairs, &sc.x0, |k| active[k >> 5] >> (k & 31) & 1 == 1, &failed, sc.numerics.dx);
+        let removed = pairs_to_remove(&sc.pairs, &sc.x0, |k| active[k >> 5] >> (k & 31) & 1 == 1, &failed, sc.numerics.cone_diameter);
         for &k in &removed {
             self.active[k >> 5] &= !(1u32 << (k & 31));
         }

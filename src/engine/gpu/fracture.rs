@@ -136,9 +136,10 @@ pub fn clear_marks(enc: &mut wgpu::CommandEncoder, b: &Buffers) {
     enc.clear_buffer(&b.touch_bits, 0, None);
 }
 
-/// The cone test's margins as fracture.wgsl computes them, in f64: `(s - d, rho - (dx/2) s / d)` with
-/// `d = |X_f - X_i|`; hidden when the first is > 0 and the second <= 0 (physics::fracture::hidden_behind).
-pub fn cone_margins(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f64) -> (f64, f64) {
+/// The cone test's margins as fracture.wgsl computes them, in f64: `(s - d, rho - (c/2) s / d)` with
+/// `d = |X_f - X_i|`, `c` the cone's diameter; hidden when the first is > 0 and the second <= 0
+/// (physics::fracture::hidden_behind).
+pub fn cone_margins(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, c: f64) -> (f64, f64) {
     let axis = xf - xi;
     let d = axis.norm();
     if d <= 0.0 {
@@ -148,18 +149,18 @@ pub fn cone_margins(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, dx: f6
     let rel = xj - xi;
     let s = rel.dot(&a);
     let rho = (rel - a * s).norm();
-    (s - d, rho - 0.5 * dx * s / d)
+    (s - d, rho - 0.5 * c * s / d)
 }
 
 /// The table of f64 decisions near the cone's surface: `n + 1` offsets, then for each particle `i`, sorted,
-/// one entry `fs << 16 | js << 1 | hidden_behind(X_i, X_f, X_j, dx)` for every `f = nbr[off_i + fs]`,
+/// one entry `fs << 16 | js << 1 | hidden_behind(X_i, X_f, X_j, c)` (`c` the cone's diameter) for every `f = nbr[off_i + fs]`,
 /// `j = nbr[off_i + js] != f` whose margins `(ms, mr)` (cone_margins) satisfy `ms > -E`, `mr < E` and
 /// (`ms < E` or `mr > -E`), `E = 2 CONE_BAND dx`: every triple that fracture.wgsl, its f32 margins within
 /// `CONE_BAND dx` of these, cannot decide by their signs alone.
 pub fn cone_table(scene: &Scene) -> Result<Vec<u32>, String> {
     let pairs = &scene.pairs;
     let n = scene.len();
-    let dx = scene.numerics.dx;
+    let (dx, c) = (scene.numerics.dx, scene.numerics.cone_diameter);
     let band = 2.0 * CONE_BAND * dx;
     if let Some(i) = (0..n).find(|&i| pairs.range(i).len() >= 1 << 15) {
         return Err(format!("scene {}: particle {i} has {} pairs; the fracture cone table takes at most 32767", scene.name, pairs.range(i).len()));
@@ -184,8 +185,8 @@ pub fn cone_table(scene: &Scene) -> Result<Vec<u32>, String> {
                 }
                 let a = rel[fs] / d;
                 // Prefilter, wider than the criterion: ms > -E and mr < E need s > d - E and
-                // rho^2 = |rel|^2 - s^2 < ((dx/2) s/d + E)^2; a further E covers its rounding.
-                let k = 0.5 * dx / d;
+                // rho^2 = |rel|^2 - s^2 < ((c/2) s/d + E)^2; a further E covers its rounding.
+                let k = 0.5 * c / d;
                 for (js, c) in near.iter_mut().enumerate() {
                     let s = rx[js] * a.x + ry[js] * a.y + rz[js] * a.z;
                     let reach = k * s + 3.0 * band;
@@ -197,9 +198,9 @@ pub fn cone_table(scene: &Scene) -> Result<Vec<u32>, String> {
                         continue;
                     }
                     let xj = v(j as usize);
-                    let (ms, mr) = cone_margins(xi, xf, xj, dx);
+                    let (ms, mr) = cone_margins(xi, xf, xj, c);
                     if ms > -band && mr < band && (ms < band || mr > -band) {
-                        let hidden = hidden_behind(xi, xf, xj, dx) as u32;
+                        let hidden = hidden_behind(xi, xf, xj, c) as u32;
                         out.push(((fs as u32) << 16) | ((js as u32) << 1) | hidden);
                     }
                 }

@@ -77,8 +77,8 @@ pub struct Params {
     pub dmg_t: f32,
     pub dmg_c: f32,
     pub dmg_ep_threshold: f32,
-    /// Initial spacing `dx` [m] (the cone's diameter at the failed particle, SPEC §7).
-    pub dx: f32,
+    /// The cone's diameter at the failed particle [m] (SPEC §7: `dx`; `Numerics::cone_diameter`).
+    pub cone: f32,
     /// Half-width of the band about the cone's surface where the fracture pass defers to the host's f64
     /// decision (`CONE_BAND * dx`, see `gpu::fracture`).
     pub cone_band: f32,
@@ -127,7 +127,7 @@ impl Params {
             dmg_t: scene.damage.t as f32,
             dmg_c: scene.damage.d_c as f32,
             dmg_ep_threshold: scene.damage.ep_threshold as f32,
-            dx: scene.numerics.dx as f32,
+            cone: scene.numerics.cone_diameter as f32,
             cone_band: (CONE_BAND * scene.numerics.dx) as f32,
             n_bodies: if scene.loading.is_some() { scene.bodies.len() as u32 } else { 0 },
             body_groups: scene.bodies.iter().map(|b| (b.range.len() as u32).div_ceil(LOADING_BLOCK)).max().unwrap_or(0).max(1),
