@@ -23,10 +23,10 @@ fn quick_pulse_bench_writes_the_table_and_the_plot() {
         common::no_adapter(json["gpu_skipped"].as_str().unwrap_or_default());
     }
     let rows = json["rows"].as_array().unwrap();
-    // 2 resolutions x (shepard, corrected hg 0, corrected with the shipped hourglass) x engines.
+    // 2 resolutions x (shepard, corrected hg 0, corrected with the shipped numerics) x engines.
     assert_eq!(rows.len(), if gpu { 12 } else { 6 });
     let fields = [
-        "case", "dx_mm", "particles", "engine", "adapter", "precision", "kernel_mode", "hourglass", "wall_s", "steps", "error",
+        "case", "dx_mm", "particles", "engine", "adapter", "precision", "kernel_mode", "numerics", "hourglass", "wall_s", "steps", "error",
         "error_definition", "energy_residual", "measured", "analytic",
     ];
     for r in rows {
@@ -49,8 +49,13 @@ fn quick_pulse_bench_writes_the_table_and_the_plot() {
     }
     let shipped = ringsph::config::Config::shipped("bar-5k", &[]).unwrap().hourglass;
     assert!(shipped > 0.0, "the shipped numerics have hourglass control");
-    for (mode, hg) in [("shepard", 0.0), ("corrected", 0.0), ("corrected", shipped)] {
-        assert!(rows.iter().any(|r| r["kernel_mode"] == mode && r["hourglass"].as_f64() == Some(hg)), "no {mode} hg {hg} row");
+    // The pulse bar's resolutions (0.25, 1/6 mm) are coarser than 0.125 mm: the shipped numerics there are
+    // the coefficient itself (the penalty length is held only below it).
+    for (numerics, mode, hg) in [("shepard hg 0", "shepard", 0.0), ("corrected hg 0", "corrected", 0.0), ("corrected shipped", "corrected", shipped)] {
+        assert!(
+            rows.iter().any(|r| r["numerics"] == numerics && r["kernel_mode"] == mode && r["hourglass"].as_f64() == Some(hg)),
+            "no {numerics} row with hourglass {hg}"
+        );
     }
     let png = std::fs::read(dir.join("accuracy.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");

@@ -72,7 +72,8 @@ fn row(case: &str, dx_mm: f64, scene: &Scene, kind: EngineKind, adapter: String,
         adapter,
         precision: precision(kind).into(),
         kernel_mode: v.mode.into(),
-        hourglass: v.hourglass,
+        numerics: v.label(),
+        hourglass: scene.numerics.hourglass,
         wall_s: 0.0,
         steps: 0,
         simulated_s: 0.0,
@@ -185,7 +186,7 @@ pub fn bar(dx_mm: f64, v: Variant, kind: EngineKind, end_s: f64, runs: &Path) ->
     let mut sets = vec!["model=model1".to_string(), "material.preset=\"al6061-o\"".into(), mm("bar.dx", dx_mm), format!("time.end={end_s}")];
     sets.extend(v.sets());
     let cfg = Config::shipped(BAR, &sets).map_err(|e| e.0)?;
-    let out = runs.join(format!("bar-{}-hg{}-dx{:.4}mm-{}", v.mode, v.hourglass, dx_mm, kind_name(kind)));
+    let out = runs.join(format!("bar-{}-dx{:.4}mm-{}", v.label().replace(' ', "-"), dx_mm, kind_name(kind)));
     let s = run(&cfg, &RunOptions { engine: kind, out: out.clone(), steps: None, quiet: true })?;
     if s.engine != kind_name(kind) {
         return Err(format!("the bar ran on the {} engine, not {}", s.engine, kind_name(kind)));

@@ -10,34 +10,41 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::config::Config;
 use crate::engine::EngineKind;
 
 /// One kernel mode with its stabilisation (`shepard` always without hourglass: the config refuses both).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Variant {
     pub mode: &'static str,
-    pub hourglass: f64,
+    /// A fixed hourglass coefficient at every resolution, or `None`: the shipped numerics
+    /// (`numerics.preset = "stabilised"`, whose coefficient holds the penalty length below dx = 0.125 mm).
+    pub hourglass: Option<f64>,
 }
 
 impl Variant {
     pub fn sets(&self) -> Vec<String> {
-        vec![format!("kernel.mode=\"{}\"", self.mode), format!("numerics.hourglass={:?}", self.hourglass)]
+        let numerics = match self.hourglass {
+            Some(h) => format!("numerics.hourglass={h:?}"),
+            None => "numerics.preset=\"stabilised\"".into(),
+        };
+        vec![format!("kernel.mode=\"{}\"", self.mode), numerics]
     }
 
     pub fn label(&self) -> String {
-        format!("{} hg {}", self.mode, self.hourglass)
+        match self.hourglass {
+            Some(h) => format!("{} hg {h}", self.mode),
+            None => format!("{} shipped", self.mode),
+        }
     }
 }
 
 /// `shepard` (the paper's numerics), `corrected` without stabilisation, and `corrected` with the shipped
-/// hourglass coefficient (1 if the shipped cases had none).
-pub fn variants(shipped_hourglass: f64) -> Vec<Variant> {
-    let stabilised = if shipped_hourglass > 0.0 { shipped_hourglass } else { 1.0 };
+/// numerics (hourglass control as the shipped cases have it at each resolution).
+pub fn variants() -> Vec<Variant> {
     vec![
-        Variant { mode: "shepard", hourglass: 0.0 },
-        Variant { mode: "corrected", hourglass: 0.0 },
-        Variant { mode: "corrected", hourglass: stabilised },
+        Variant { mode: "shepard", hourglass: Some(0.0) },
+        Variant { mode: "corrected", hourglass: Some(0.0) },
+        Variant { mode: "corrected", hourglass: None },
     ]
 }
 
@@ -93,6 +100,9 @@ pub struct Row {
     pub adapter: String,
     pub precision: String,
     pub kernel_mode: String,
+    /// The variant ([`Variant::label`]): `shepard hg 0`, `corrected hg 0`, `corrected shipped`.
+    pub numerics: String,
+    /// The hourglass coefficient the run used.
     pub hourglass: f64,
     /// Wall time of the steps and the measurement's looks at the state (setup excluded) [s].
     pub wall_s: f64,
@@ -129,21 +139,16 @@ pub struct Report {
     pub rows: Vec<Row>,
 }
 
-/// The shipped hourglass of a case.
-fn shipped_hourglass(case: &str) -> Result<f64, String> {
-    Ok(Config::shipped(case, &[]).map_err(|e| e.0)?.hourglass)
-}
-
 fn progress(r: &Row) {
     eprintln!(
-        "  {:<13} dx {:.4} mm {:>6} particles  {} {} {:<9} hg {}: {:8.2} s, {} steps, error {}{}  [{}]",
+        "  {:<13} dx {:.4} mm {:>6} particles  {} {} {:<17} (hg {}): {:8.2} s, {} steps, error {}{}  [{}]",
         r.case,
         r.dx_mm,
         r.particles,
         r.engine,
         r.precision,
-        r.kernel_mode,
-        r.hourglass,
+        r.numerics,
+        crate::output::plot::tick(r.hourglass),
         r.wall_s,
         r.steps,
         r.error.map_or("-".into(), |e| format!("{e:.3e}")),
@@ -159,7 +164,7 @@ pub fn bench(opts: &Options) -> Result<(Report, String), String> {
     let mut engines = opts.engines.clone();
     let (mut gpu_adapter, mut gpu_skipped) = (None, None);
     if engines.contains(&EngineKind::Gpu) {
-        let scene = std::sync::Arc::new(cases::pulse_config(0.25, variants(0.0)[0])?.build_scene());
+        let scene = std::sync::Arc::new(cases::pulse_config(0.25, variants()[0])?.build_scene());
         match cases::engine(EngineKind::Gpu, scene) {
             Ok(e) => gpu_adapter = Some(e.adapter()),
             Err(why) => {
@@ -176,8 +181,7 @@ pub fn bench(opts: &Options) -> Result<(Report, String), String> {
         let dxs = case.resolutions(opts.quick);
         match case {
             Case::Pulse | Case::Ring => {
-                let shipped = shipped_hourglass(if case == Case::Pulse { cases::BAR } else { cases::RING })?;
-                for v in variants(shipped) {
+                for v in variants() {
                     for &kind in &engines {
                         for &dx in &dxs {
                             let r = if case == Case::Pulse { cases::pulse(dx, v, kind)? } else { cases::ring(dx, v, kind)? };
@@ -213,7 +217,7 @@ fn bar_rows(opts: &Options, engines: &[EngineKind], dxs: &[f64]) -> Result<Vec<R
     let runs = opts.out.join("runs");
     let mut rows = Vec::new();
     let Some((&finest, coarser)) = dxs.split_last() else { return Ok(rows) };
-    for v in variants(shipped_hourglass(cases::BAR)?) {
+    for v in variants() {
         let (mut reference, ref_series) = cases::bar(finest, v, EngineKind::Cpu, opts.bar_end, &runs)?;
         reference.reference = true;
         reference.error_definition = "reference (error 0 by definition)".into();

@@ -22,7 +22,16 @@ pub fn markdown(r: &Report) -> String {
         let _ = writeln!(
             s,
             "| {} | {:.4} | {} | {} | {} | {} | {} | {:.2} | {} | {error}{status} | {force} | {:.1e} |",
-            row.case, row.dx_mm, row.particles, row.engine, row.precision, row.kernel_mode, row.hourglass, row.wall_s, row.steps, row.energy_residual
+            row.case,
+            row.dx_mm,
+            row.particles,
+            row.engine,
+            row.precision,
+            row.kernel_mode,
+            crate::output::plot::tick(row.hourglass),
+            row.wall_s,
+            row.steps,
+            row.energy_residual
         );
     }
     if let Some(why) = &r.gpu_skipped {
@@ -40,15 +49,15 @@ type ErrorOf = fn(&Row) -> Option<f64>;
 /// The engine + variant curves of one case.
 fn curves(rows: &[&Row], error: ErrorOf) -> Vec<Line> {
     let mut out: Vec<Line> = Vec::new();
-    let mut variants: Vec<(String, f64)> = Vec::new();
+    let mut variants: Vec<String> = Vec::new();
     for row in rows {
         let Some(e) = error(row).filter(|e| e.is_finite() && *e > 0.0) else { continue };
-        let key = (row.kernel_mode.clone(), row.hourglass);
+        let key = row.numerics.clone();
         let vi = variants.iter().position(|k| *k == key).unwrap_or_else(|| {
             variants.push(key.clone());
             variants.len() - 1
         });
-        let label = format!("{} {} {} hg {}", row.engine, row.precision, row.kernel_mode, row.hourglass);
+        let label = format!("{} {} {}", row.engine, row.precision, row.numerics);
         match out.iter_mut().find(|c| c.0 == label) {
             Some(c) => c.3.push((row.wall_s, e)),
             None => out.push((label, row.engine.clone(), vi, vec![(row.wall_s, e)])),

@@ -331,7 +331,7 @@ pub fn markdown(rep: &Report) -> String {
             opt(r.dx_m, |d| format!("{:.4}", d * 1e3)),
             r.engine,
             r.kernel_mode.as_deref().unwrap_or("-"),
-            opt(r.hourglass, |h| format!("{h:.4}")),
+            opt(r.hourglass, crate::output::plot::tick),
             opt(r.first_fracture_time_s, |t| format!("{:.3}", t * 1e6)),
             list(&r.first_fracture_at),
             r.fragments,
