@@ -50,8 +50,6 @@ pub struct SeriesRow {
     pub failed_particles: usize,
     /// Pieces holding at least 1% of the mass (SPEC §11).
     pub fragments: usize,
-    /// Sections crossed by no active pair (SPEC §11): bar `x` [m], ring angle [rad].
-    pub cuts: Vec<f64>,
     /// Rings: the loading columns.
     pub ring: Option<RingRow>,
 }
@@ -103,11 +101,7 @@ fn mean_of(idx: &[u32], f: &[f64]) -> f64 {
 /// fragment count of the uncut scene, used while no particle has failed (no pair can have gone).
 pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
     let failed_particles = st.failed.iter().filter(|&&f| f).count();
-    let (fragments, cuts) = if failed_particles == 0 {
-        (intact_fragments, Vec::new())
-    } else {
-        (fracture::fragments(scene, &st.active, 0.01), fracture::cut_sections(scene, &st.active))
-    };
+    let fragments = if failed_particles == 0 { intact_fragments } else { fracture::fragments(scene, &st.active, 0.01) };
     let n = scene.len();
     let kinetic = (0..n)
         .map(|i| {
@@ -144,7 +138,6 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         zero_energy_max,
         failed_particles,
         fragments,
-        cuts,
         ring,
     }
 }
