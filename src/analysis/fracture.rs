@@ -53,6 +53,7 @@ fn crossings(scene: &Scene, active: &[u32]) -> Vec<(f64, i64)> {
     if m < 2 {
         return Vec::new();
     }
+    let coord: Vec<f64> = (0..scene.len()).map(coord).collect();
     // Difference array over plane indices: a pair from coordinate a to b (a < b) covers planes k with a < k < b.
     let mut diff = vec![0i64; m + 1];
     let mut cover = |lo: f64, hi: f64| {
@@ -70,7 +71,7 @@ fn crossings(scene: &Scene, active: &[u32]) -> Vec<(f64, i64)> {
             if j < i || !is_active(active, k) {
                 continue; // each pair once, from its lower index
             }
-            let (mut a, mut b) = (coord(i), coord(j));
+            let (mut a, mut b) = (coord[i], coord[j]);
             if a > b {
                 std::mem::swap(&mut a, &mut b);
             }
@@ -103,18 +104,10 @@ fn crossings(scene: &Scene, active: &[u32]) -> Vec<(f64, i64)> {
 /// crack follows a plane has that plane in [`cut_sections`]).
 pub fn cut_through(scene: &Scene, active: &[u32]) -> bool {
     let n = scene.len();
-    let mut g = Lifted { parent: (0..n as u32).collect(), turns: vec![0; n] };
     match scene.kind {
         SceneKind::Bar { length } => {
             let dx = scene.numerics.dx;
-            for i in 0..n {
-                for k in scene.pairs.range(i) {
-                    let j = scene.pairs.neighbours[k];
-                    if (j as usize) > i && is_active(active, k) {
-                        g.join(i as u32, j, 0);
-                    }
-                }
-            }
+            let mut g = pieces(scene, active);
             let mut left = std::collections::BTreeSet::new();
             for i in (0..n).filter(|&i| scene.x0[i][0] < dx) {
                 left.insert(g.find(i as u32).0);
@@ -125,6 +118,7 @@ pub fn cut_through(scene: &Scene, active: &[u32]) -> bool {
             // Lift every particle to the unwrapped angle; a pair whose shorter arc passes angle 0 changes
             // the lift by one turn. A cycle of active pairs with a net turn goes around the ring.
             let angle = |i: usize| scene.x0[i][1].atan2(scene.x0[i][0]);
+            let mut g = Lifted::new(n);
             for i in 0..n {
                 for k in scene.pairs.range(i) {
                     let j = scene.pairs.neighbours[k];
@@ -149,6 +143,10 @@ struct Lifted {
 }
 
 impl Lifted {
+    fn new(n: usize) -> Lifted {
+        Lifted { parent: (0..n as u32).collect(), turns: vec![0; n] }
+    }
+
     /// The root of `i` and the lift of `i` relative to it; compresses the path.
     fn find(&mut self, i: u32) -> (u32, i32) {
         let (mut r, mut total) = (i, 0);
@@ -186,31 +184,27 @@ impl Lifted {
     }
 }
 
-/// Connected pieces of the active-pair graph holding at least `min_fraction` of the mass (SPEC §11).
-pub fn fragments(scene: &Scene, active: &[u32], min_fraction: f64) -> usize {
-    let n = scene.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn root(p: &mut [u32], mut i: u32) -> u32 {
-        while p[i as usize] != i {
-            p[i as usize] = p[p[i as usize] as usize];
-            i = p[i as usize];
-        }
-        i
-    }
-    for i in 0..n {
+/// The pieces of the active-pair graph: every active pair joined, with no lift.
+fn pieces(scene: &Scene, active: &[u32]) -> Lifted {
+    let mut g = Lifted::new(scene.len());
+    for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
-            if is_active(active, k) {
-                let (a, b) = (root(&mut parent, i as u32), root(&mut parent, scene.pairs.neighbours[k]));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+            let j = scene.pairs.neighbours[k];
+            if (j as usize) > i && is_active(active, k) {
+                g.join(i as u32, j, 0);
             }
         }
     }
+    g
+}
+
+/// Connected pieces of the active-pair graph holding at least `min_fraction` of the mass (SPEC §11).
+pub fn fragments(scene: &Scene, active: &[u32], min_fraction: f64) -> usize {
+    let n = scene.len();
+    let mut g = pieces(scene, active);
     let mut mass = vec![0.0; n];
     for i in 0..n {
-        let r = root(&mut parent, i as u32) as usize;
-        mass[r] += scene.mass[i];
+        mass[g.find(i as u32).0 as usize] += scene.mass[i];
     }
     let total: f64 = scene.mass.iter().sum();
     mass.iter().filter(|&&m| m >= min_fraction * total).count()
