@@ -15,6 +15,10 @@
 /// `F_off` (3 rows per particle): `F = I + H + F_off` (SPEC §12; zero unless renormalisation is continuous).
 @group(0) @binding(12) var<storage, read> f_off: array<vec4f>;
 
+/// Set by the host (gpu::buffers::Buffers::f_off_full): `f_off` holds every particle's `F_off`; otherwise it
+/// is a placeholder and `F_off` is zero (`numerics.renormalisation = "recompute"` never writes it).
+override HAS_F_OFF: bool = true;
+
 /// `A L^T + b (x) c`, the normalised gradient of raw sums (SPEC §1, §2; mirrors
 /// physics::kinematics::GradientSums::gradient).
 fn normalised_gradient(a: mat3x3f, b: vec3f, l: mat3x3f, c: vec3f) -> mat3x3f {
@@ -60,7 +64,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let l = mat_rows(k0.xyz, k1.xyz, k2.xyz);
     let c = vec3f(k0.w, k1.w, k2.w);
     let b = 3u * i;
-    let h = normalised_gradient(au, bu, l, c) + mat_rows(f_off[b].xyz, f_off[b + 1u].xyz, f_off[b + 2u].xyz);
+    var h = normalised_gradient(au, bu, l, c);
+    if (HAS_F_OFF) {
+        h += mat_rows(f_off[b].xyz, f_off[b + 1u].xyz, f_off[b + 2u].xyz);
+    }
     let fd = normalised_gradient(av, bv, l, c);
     let rho = materials[flags[i] & FLAG_MATERIAL].density / (1.0 + det_minus_one(h));
     hdef[b] = vec4f(row(h, 0u), rho);

@@ -26,7 +26,21 @@ fn utc_stamp() -> String {
     humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string().replace(['-', ':'], "")
 }
 
+/// glibc's malloc raises its mmap threshold each time a large block is freed (up to 32 MiB), after which
+/// arrays of a few MB come from the heap and their pages stay with the process when freed: the host copies
+/// of a state (~270 B a particle, a dozen arrays of 3-26 MB at 366k) then stack up in the resident set.
+/// A fixed threshold of 1 MiB keeps every such array in its own mapping, returned to the OS when freed
+/// (bar-366k on lavapipe, `--steps 3`: peak 593 -> 573 MB).
+fn fix_malloc_threshold() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets an allocator parameter; called before any thread is started.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 fn main() -> ExitCode {
+    fix_malloc_threshold();
     let matches = Cli::command().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let engine_given = matches.value_source("engine") == Some(ValueSource::CommandLine);

@@ -5,6 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
+use crate::bench::hardware::memtrace;
 use crate::analysis::divergence::{check_energy, check_state, Divergence};
 use crate::analysis::{necks, ring_means, series_row, EnergyLedger, SeriesRow};
 use crate::config::Config;
@@ -222,11 +223,13 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let scene = Arc::new(cfg.build_scene());
+    memtrace("scene built");
     std::fs::create_dir_all(&opts.out).map_err(io)?;
     let config_toml = cfg.to_toml();
     write_atomic(&opts.out, "config.toml", config_toml.as_bytes()).map_err(io)?;
 
     let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet);
+    memtrace("engine built");
     if !opts.quiet {
         eprintln!(
             "{}: {} particles, {} pairs; engine {} on {}",
@@ -245,11 +248,13 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     let (mut rs, mut state, mut series, mut recorder) = match restart.from {
         None => {
             let state = engine.observe();
+            memtrace("first host copy");
             let (v_max, j_max) = speed_and_dilatation(&state);
             let dt = scene.stable_dt(v_max, j_max);
             engine.set_dt(dt);
             let mut rs = RunState::start(cfg, &scene, &state, dt, engine.check_every(), engine.failures(), &opts.out).map_err(io)?;
             let (series, recorder) = rs.first_row(cfg, &scene, &state, &bins, &opts.out).map_err(io)?;
+            memtrace("first output row");
             (rs, state, series, recorder)
         }
         Some(ck) => {
@@ -302,7 +307,9 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         drop(std::mem::take(&mut state));
         rs.watch.advance(&mut *engine, &scene, n, at, &mut rs.failure_log)?;
         rs.done += n;
+        memtrace("steps (no host copy)");
         state = engine.observe();
+        memtrace("host copy");
         if let Some(d) = check_state(&scene, &state, rs.dt) {
             diverged = Some(d);
             break;

@@ -115,13 +115,13 @@ fn shared_state(scene: &Arc<Scene>) -> State {
     let pairs = &scene.pairs;
     let remove = |st: &mut State, i: usize, j: usize| {
         for (a, b) in [(i, j), (j, i)] {
-            let k = pairs.find(a, b as u32).expect("symmetric pairs");
+            let k = pairs.find(a, b).expect("symmetric pairs");
             st.active[k / 32] &= !(1u32 << (k % 32));
         }
     };
     for i in 0..n {
         for k in pairs.range(i) {
-            let j = pairs.neighbours[k] as usize;
+            let j = pairs.neighbour(i, k);
             if j > i && (i % 89 == 3 || j % 89 == 3 || rng.random_bool(0.03)) {
                 remove(&mut st, i, j);
             }
@@ -374,7 +374,7 @@ fn corrected_kernel_reproduces_identity() {
         }
         let mut m = Matrix3::zeros();
         for p in scene.pairs.range(i) {
-            let j = scene.pairs.neighbours[p] as usize;
+            let j = scene.pairs.neighbour(i, p);
             let xi = nalgebra::Vector3::from(scene.x0[i]);
             let xj = nalgebra::Vector3::from(scene.x0[j]);
             let (w, gw) = ringsph::physics::kernel::kernel_pair(xi - xj, h);

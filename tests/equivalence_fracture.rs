@@ -53,7 +53,7 @@ fn differing_pairs(scene: &Scene, g: &State, c: &State) -> Vec<(usize, u32, bool
     (0..scene.len())
         .flat_map(|i| scene.pairs.range(i).map(move |k| (i, k)))
         .filter(|&(_, k)| g.pair_active(k) != c.pair_active(k))
-        .map(|(i, k)| (i, scene.pairs.neighbours[k], g.pair_active(k)))
+        .map(|(i, k)| (i, scene.pairs.neighbour(i, k) as u32, g.pair_active(k)))
         .collect()
 }
 
@@ -278,7 +278,7 @@ fn cone_table_covers_what_f32_cannot_decide() {
         let band = (CONE_BAND * dx) as f32;
         let (mut looked_up, mut worst, mut triples) = (0usize, 0.0f64, 0usize);
         for i in 0..n {
-            let row = &pairs.neighbours[pairs.range(i)];
+            let row: Vec<u32> = pairs.js(i, pairs.range(i)).map(|j| j as u32).collect();
             let entries = &table[n + 1 + table[i] as usize..n + 1 + table[i + 1] as usize];
             for (fs, &f) in row.iter().enumerate() {
                 for (js, &j) in row.iter().enumerate() {

@@ -36,7 +36,7 @@ fn one_failed_slab(sets: &[&str]) -> (std::sync::Arc<ringsph::scene::Scene>, rin
     let bridges = (0..scene.len())
         .flat_map(|i| scene.pairs.range(i).map(move |k| (i, k)))
         .filter(|&(i, k)| {
-            let j = scene.pairs.neighbours[k] as usize;
+            let j = scene.pairs.neighbour(i, k);
             pruned.pair_active(k) && scene.x0[i][0] < plane - 1e-9 && scene.x0[j][0] > plane + 1e-9
         })
         .count();
@@ -86,7 +86,7 @@ fn a_slanted_crack_cuts_the_bar_though_every_section_is_crossed() {
     let mut crossing = Vec::new();
     for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
-            if side(i) != side(scene.pairs.neighbours[k] as usize) {
+            if side(i) != side(scene.pairs.neighbour(i, k)) {
                 st.active[k / 32] &= !(1 << (k % 32));
                 crossing.push(k);
             }
@@ -101,8 +101,8 @@ fn a_slanted_crack_cuts_the_bar_though_every_section_is_crossed() {
     // One pair (both directions) left across the crack: whole again.
     let k = crossing[crossing.len() / 2];
     let i = (0..scene.len()).find(|&i| scene.pairs.range(i).contains(&k)).unwrap();
-    let j = scene.pairs.neighbours[k] as usize;
-    for kk in [k, scene.pairs.find(j, i as u32).unwrap()] {
+    let j = scene.pairs.neighbour(i, k);
+    for kk in [k, scene.pairs.find(j, i).unwrap()] {
         st.active[kk / 32] |= 1 << (kk % 32);
     }
     assert_eq!(fracture::fragments(&scene, &st.active, 0.01), 1);
@@ -123,8 +123,8 @@ fn a_failure_removes_pairs_symmetrically_and_conserves_momentum() {
     let mut removed = 0;
     for i in 0..scene.len() {
         for k in pairs.range(i) {
-            let j = pairs.neighbours[k] as usize;
-            let back = pairs.find(j, i as u32).unwrap();
+            let j = pairs.neighbour(i, k);
+            let back = pairs.find(j, i).unwrap();
             assert_eq!(pruned.pair_active(k), pruned.pair_active(back), "pair ({i}, {j}) removed one way only");
             if !pruned.pair_active(k) {
                 removed += 1;
@@ -185,7 +185,7 @@ fn on_the_ring_one_failed_particle_per_circle_leaves_bridges_with_either_cone() 
             let across = (0..scene.len())
                 .flat_map(|i| scene.pairs.range(i).map(move |k| (i, k)))
                 .filter(|&(i, k)| {
-                    let oj = off(scene.pairs.neighbours[k] as usize);
+                    let oj = off(scene.pairs.neighbour(i, k));
                     p.pair_active(k) && off(i) < 0.0 && oj > 0.0 && oj < 0.1
                 })
                 .count();

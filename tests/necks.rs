@@ -271,7 +271,7 @@ fn ring_bins_follow_the_cut_planes() {
     let mut st = State::initial(&scene);
     for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
-            let j = scene.pairs.neighbours[k] as usize;
+            let j = scene.pairs.neighbour(i, k);
             if (signed(b.of[i]) < 0) != (signed(b.of[j]) < 0) && signed(b.of[i]).abs() < 20 {
                 st.active[k / 32] &= !(1 << (k % 32));
             }
@@ -301,7 +301,7 @@ fn a_ring_is_cut_through_by_a_slanted_crack_at_any_angle() {
         let cut = |st: &mut State, at: f64| {
             for i in 0..scene.len() {
                 for kk in scene.pairs.range(i) {
-                    let j = scene.pairs.neighbours[kk] as usize;
+                    let j = scene.pairs.neighbour(i, kk);
                     let (a, b) = (rel(i, at), rel(j, at));
                     if (a > 0.0) != (b > 0.0) && a.abs() < 0.5 && b.abs() < 0.5 {
                         st.active[kk / 32] &= !(1 << (kk % 32));
@@ -376,7 +376,7 @@ fn without_bins(scene: &Scene, b: &Bins, gone: &[u32]) -> Scene {
     s.mass = pick(&scene.mass);
     s.volume = pick(&scene.volume);
     s.d0 = pick(&scene.d0);
-    s.pairs = ringsph::scene::Pairs { offsets: vec![0; keep.len() + 1], neighbours: Vec::new() };
+    s.pairs = ringsph::scene::Pairs::from_rows(vec![Vec::<u32>::new(); keep.len()]);
     s
 }
 

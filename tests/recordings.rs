@@ -169,12 +169,12 @@ fn a_run_records_its_frames_and_rows_in_mcap_and_vtk() {
     // The first and last frames against the states, from the library's engine.
     let scene = Arc::new(cfg.build_scene());
     let mut eng = CpuEngine::new(scene.clone());
-    assert_eq!(clouds[0].1, Frame::new(&scene, &eng.observe()).points, "initial frame");
+    assert_eq!(clouds[0].1, Frame::new(&scene, &eng.observe()).points().collect::<Vec<_>>(), "initial frame");
     eng.set_dt(summary.dt_s);
     eng.advance(summary.steps).unwrap();
     let last = Frame::new(&scene, &eng.observe());
     assert_eq!(last.time, summary.end_time_s);
-    let worst = last.points.iter().zip(&clouds[4].1).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| ((x - y) / x.abs().max(1e-3)).abs())).fold(0.0f32, f32::max);
+    let worst = last.points().zip(&clouds[4].1).flat_map(|(a, b)| a.into_iter().zip(b).map(|(x, y)| ((x - y) / x.abs().max(1e-3)).abs())).fold(0.0f32, f32::max);
     assert!(worst < 1e-5, "final frame against the final state: {worst:e}");
     assert!(clouds[4].1.iter().any(|p| p[7] > 100.0), "speeds in m/s (the grips move at up to 220 m/s)");
 
@@ -247,7 +247,7 @@ fn a_resumed_recording_keeps_what_came_before_and_goes_on() {
     assert_eq!(after.len(), old.len() + 2);
     assert!(after.iter().zip(&old).all(|(a, b)| a == *b), "the messages up to t, as they were");
     let (ns, points) = cloud(&on(&after, PARTICLES).last().unwrap().2);
-    assert_eq!((ns, &points), (log_time(1.7e-6), &Frame::new(&scene, &st).points));
+    assert_eq!((ns, &points), (log_time(1.7e-6), &Frame::new(&scene, &st).points().collect::<Vec<_>>()));
     assert_eq!(on(&after, SERIES).count(), 9);
     let sets = pvd(&dir);
     assert_eq!((sets.len(), sets[3].0, sets[3].1.as_str()), (4, 1.7e-6, "frames/000003.vtu"));

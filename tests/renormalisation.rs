@@ -208,3 +208,33 @@ fn offsets_agree_between_engines() {
         assert!(trip < 1e-6, "{mode}: gpu load/snapshot changed the offsets by {trip:e}");
     }
 }
+
+/// A `recompute` scene's gpu engine stores no `F_off` (one placeholder row: nothing in it writes one) until
+/// a loaded state brings one, here a `continuous` run's: then it takes it, as the cpu engine does, and both
+/// form `F = I + H + F_off` with it.
+#[test]
+fn a_recompute_engine_takes_a_loaded_offset() {
+    let (cont, st, _) = common::scripted_failure_with(1, &["kernel.mode=corrected", "numerics.renormalisation=continuous"]);
+    let mut cpu = CpuEngine::new(cont);
+    cpu.load(&st);
+    cpu.run_pass(Pass::Deformation);
+    cpu.run_pass(Pass::Fracture);
+    let with_offsets = cpu.snapshot();
+    let largest = with_offsets.f_offset.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    assert!(largest > 1e-4, "the failure left no offset ({largest:e})");
+    let (rec, _, _) = common::scripted_failure_with(1, &["kernel.mode=corrected", "numerics.renormalisation=recompute"]);
+    let Some(mut gpu) = gpu_engine(&rec) else { return };
+    let mut cpu = CpuEngine::new(rec);
+    let mut out = Vec::new();
+    for e in [&mut cpu as &mut dyn Engine, &mut gpu] {
+        e.load(&with_offsets);
+        e.run_pass(Pass::Deformation);
+        out.push(e.snapshot());
+    }
+    let (c, g) = (&out[0], &out[1]);
+    assert_eq!(c.f_offset, with_offsets.f_offset, "cpu: the loaded offsets");
+    assert_eq!(g.f_offset.len(), c.f_offset.len(), "gpu: the loaded offsets left out of the snapshot");
+    let (df_off, df) = (common::rel_diff(&g.f_offset, &c.f_offset), common::rel_diff(&g.f, &c.f));
+    println!("  recompute engines with a loaded F_off (largest {largest:.3e}): gpu vs cpu F_off {df_off:.3e}, F {df:.3e}");
+    assert!(df_off < 1e-6 && df < 1e-6, "gpu vs cpu: F_off {df_off:e}, F {df:e}");
+}

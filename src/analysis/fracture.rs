@@ -67,7 +67,7 @@ fn crossings(scene: &Scene, active: &[u32]) -> Vec<(f64, i64)> {
     };
     for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
-            let j = scene.pairs.neighbours[k] as usize;
+            let j = scene.pairs.neighbour(i, k);
             if j < i || !is_active(active, k) {
                 continue; // each pair once, from its lower index
             }
@@ -121,7 +121,7 @@ pub fn cut_through(scene: &Scene, active: &[u32]) -> bool {
             let mut g = Lifted::new(n);
             for i in 0..n {
                 for k in scene.pairs.range(i) {
-                    let j = scene.pairs.neighbours[k];
+                    let j = scene.pairs.neighbour(i, k) as u32;
                     if (j as usize) > i && is_active(active, k) {
                         let d = angle(j as usize) - angle(i);
                         let w = if d > std::f64::consts::PI { -1 } else if d < -std::f64::consts::PI { 1 } else { 0 };
@@ -189,7 +189,7 @@ fn pieces(scene: &Scene, active: &[u32]) -> Lifted {
     let mut g = Lifted::new(scene.len());
     for i in 0..scene.len() {
         for k in scene.pairs.range(i) {
-            let j = scene.pairs.neighbours[k];
+            let j = scene.pairs.neighbour(i, k) as u32;
             if (j as usize) > i && is_active(active, k) {
                 g.join(i as u32, j, 0);
             }

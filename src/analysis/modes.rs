@@ -20,7 +20,7 @@ pub fn pair_deviation(scene: &Scene, st: &State) -> Vec<f64> {
                 if !st.pair_active(k) {
                     continue;
                 }
-                let j = scene.pairs.neighbours[k] as usize;
+                let j = scene.pairs.neighbour(i, k);
                 let dx0 = v(&scene.x0[j]) - v(&scene.x0[i]);
                 let dx = dx0 + v(&st.u[j]) - v(&st.u[i]);
                 let fbar = (fi + Matrix3::from_row_slice(&st.f[j])) * 0.5;

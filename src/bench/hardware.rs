@@ -58,6 +58,16 @@ pub fn peak_rss() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// With `RINGSPH_MEMTRACE` set, prints the resident and peak resident set sizes (`VmRSS`, `VmHWM`) at a
+/// stage of a run to stderr: where a run's memory goes (README "Speed and memory").
+pub fn memtrace(stage: &str) {
+    if std::env::var_os("RINGSPH_MEMTRACE").is_some() {
+        let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+        let kb = |key: &str| s.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_whitespace().nth(1)).unwrap_or("?").to_string();
+        eprintln!("memtrace {stage}: VmRSS {} kB, VmHWM {} kB", kb("VmRSS:"), kb("VmHWM:"));
+    }
+}
+
 /// Resets the peak resident set size to the current one (Linux `clear_refs` 5), so that each bench case
 /// reports its own peak. Where the kernel refuses, later peaks include earlier cases' (said in bench.json).
 pub fn reset_peak_rss() -> bool {

@@ -22,27 +22,59 @@ pub const FIELDS: [&str; 5] = ["damage", "plastic_strain", "temperature", "faile
 pub const POINT_LEN: usize = 3 + FIELDS.len();
 
 /// One particle snapshot, in f32: per particle the current position `x = X + u` [m], damage, effective
-/// plastic strain, temperature [K], failed (0 or 1) and speed `|v|` [m/s].
+/// plastic strain, temperature [K], failed (0 or 1) and speed `|v|` [m/s]. Held as the run.mcap message
+/// that carries it (`mcap_file::cloud_head`, then the points as little-endian f32), so that recording it
+/// takes no second copy of the points (11.5 MB in the 366k bar, on top of the run's host state).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
     /// Simulated time [s].
     pub time: f64,
     pub step: u64,
-    pub points: Vec<[f32; POINT_LEN]>,
+    /// The encoded foxglove.PointCloud; the points are its last `POINT_BYTES * len()` bytes.
+    message: Vec<u8>,
+    /// Where the points start in `message`.
+    start: usize,
 }
+
+/// Bytes of one point in a frame.
+const POINT_BYTES: usize = 4 * POINT_LEN;
 
 impl Frame {
     /// The frame of a state.
     pub fn new(scene: &Scene, st: &State) -> Frame {
-        let points = (0..st.len())
-            .map(|i| {
-                let (x, u, v) = (scene.x0[i], st.u[i], st.v[i]);
-                let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                let failed = if st.failed[i] { 1.0 } else { 0.0 };
-                [x[0] + u[0], x[1] + u[1], x[2] + u[2], st.d[i], st.ep[i], st.temp[i], failed, speed].map(|a| a as f32)
-            })
-            .collect();
-        Frame { time: st.time, step: st.step, points }
+        let n = st.len();
+        let mut message = super::mcap_file::cloud_head(st.time, n * POINT_BYTES);
+        let start = message.len();
+        for i in 0..n {
+            let (x, u, v) = (scene.x0[i], st.u[i], st.v[i]);
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let failed = if st.failed[i] { 1.0 } else { 0.0 };
+            for a in [x[0] + u[0], x[1] + u[1], x[2] + u[2], st.d[i], st.ep[i], st.temp[i], failed, speed] {
+                message.extend_from_slice(&(a as f32).to_le_bytes());
+            }
+        }
+        Frame { time: st.time, step: st.step, message, start }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        (self.message.len() - self.start) / POINT_BYTES
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The points: position and [`FIELDS`].
+    pub fn points(&self) -> impl ExactSizeIterator<Item = [f32; POINT_LEN]> + '_ {
+        self.message[self.start..]
+            .chunks_exact(POINT_BYTES)
+            .map(|p| std::array::from_fn(|k| f32::from_le_bytes([p[4 * k], p[4 * k + 1], p[4 * k + 2], p[4 * k + 3]])))
+    }
+
+    /// The encoded foxglove.PointCloud message (`mcap_file::McapRecording::frame`).
+    pub fn message(&self) -> &[u8] {
+        &self.message
     }
 }
 
@@ -145,7 +177,7 @@ impl Recorder {
         let frame = Frame::new(scene, st);
         if self.clock.due(st.time) {
             self.last_good = None;
-            self.write(&frame)?;
+            self.write(frame)?;
         } else {
             self.last_good = Some(frame);
         }
@@ -161,18 +193,18 @@ impl Recorder {
     /// finished and renamed into place.
     pub fn finish(mut self) -> io::Result<()> {
         if let Some(frame) = self.last_good.take() {
-            self.write(&frame)?;
+            self.write(frame)?;
         }
         self.mcap.finish()
     }
 
-    fn write(&mut self, frame: &Frame) -> io::Result<()> {
+    fn write(&mut self, frame: Frame) -> io::Result<()> {
         let name = format!("{:06}.vtu", self.frames.len());
-        vtk::write_vtu(&self.dir.join("frames"), &name, frame)?;
+        vtk::write_vtu(&self.dir.join("frames"), &name, &frame)?;
         self.frames.push((frame.time, name));
         vtk::write_pvd(&self.dir, &self.frames)?;
-        self.mcap.frame(frame)?;
         self.clock = Clock::after(self.clock.every, frame.time);
+        self.mcap.frame(frame)?;
         Ok(())
     }
 }

@@ -136,29 +136,12 @@ impl McapRecording {
     }
 
     /// A frame as a point cloud; then the file is flushed.
-    pub fn frame(&mut self, frame: &Frame) -> io::Result<()> {
-        let data: Vec<u8> = frame.points.iter().flat_map(|p| p.iter().flat_map(|x| x.to_le_bytes())).collect();
-        let names = ["x", "y", "z"].into_iter().chain(FIELDS);
-        let fields = names
-            .enumerate()
-            .map(|(k, name)| PackedElementField { name: name.into(), offset: 4 * k as u32, r#type: NumericType::Float32 as i32 })
-            .collect();
-        let ns = log_time(frame.time);
-        let cloud = PointCloud {
-            timestamp: Some(Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)),
-            frame_id: FRAME_ID.into(),
-            pose: Some(Pose { position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }),
-            point_stride: (4 * POINT_LEN) as u32,
-            fields,
-            data: data.into(),
-        };
-        let mut buf = Vec::with_capacity(cloud.encoded_len().unwrap_or(0));
-        cloud.encode(&mut buf).map_err(|e| io::Error::other(format!("run.mcap: {e}")))?;
-        self.write(0, ns, &buf)?;
+    pub fn frame(&mut self, frame: Frame) -> io::Result<()> {
+        self.write(0, log_time(frame.time), frame.message())?;
+        drop(frame);
         self.flush()
     }
 
-    /// Ends the current chunk and flushes the file.
     pub fn flush(&mut self) -> io::Result<()> {
         self.writer.flush().map_err(mcap_err)
     }
@@ -174,6 +157,38 @@ impl McapRecording {
 }
 
 /// The JSON Schema of a series row: an object with every column as a number (null for NaN).
+/// The start of the foxglove.PointCloud message of a frame at simulated time `t` [s] whose points take
+/// `bytes` (of [`POINT_LEN`] little-endian f32 each), with room for them: the message's fields 1-5 and the
+/// key and length of field 6 (`data`), so that the points, appended, end the message. This is prost's own
+/// encoding of the message, which writes the fields in tag order and `data` (tag 6) last.
+pub fn cloud_head(t: f64, bytes: usize) -> Vec<u8> {
+    let names = ["x", "y", "z"].into_iter().chain(FIELDS);
+    let fields = names
+        .enumerate()
+        .map(|(k, name)| PackedElementField { name: name.into(), offset: 4 * k as u32, r#type: NumericType::Float32 as i32 })
+        .collect();
+    let ns = log_time(t);
+    let cloud = PointCloud {
+        timestamp: Some(Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)),
+        frame_id: FRAME_ID.into(),
+        pose: Some(Pose { position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }),
+        point_stride: (4 * POINT_LEN) as u32,
+        fields,
+        data: Default::default(),
+    };
+    let mut head = Vec::with_capacity(cloud.encoded_len().unwrap_or(0) + 11 + bytes);
+    cloud.encode(&mut head).expect("a Vec takes any message");
+    // Field 6, length-delimited (wire type 2), then the length as a varint.
+    head.push(6 << 3 | 2);
+    let mut len = bytes as u64;
+    while len >= 0x80 {
+        head.push((len as u8 & 0x7f) | 0x80);
+        len >>= 7;
+    }
+    head.push(len as u8);
+    head
+}
+
 fn series_schema(header: &[&str]) -> String {
     let properties: serde_json::Map<String, serde_json::Value> =
         header.iter().map(|h| (h.to_string(), serde_json::json!({ "type": ["number", "null"] }))).collect();

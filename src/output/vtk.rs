@@ -38,13 +38,13 @@ fn le_i32(values: impl Iterator<Item = i32>) -> Vec<u8> {
 /// Writes the VTU text of a frame to `w`: points, one vertex cell per point, and [`FIELDS`] as point data
 /// (Float32).
 pub fn write_vtu_to(w: &mut impl Write, frame: &Frame) -> io::Result<()> {
-    let n = frame.points.len();
+    let n = frame.len();
     w.write_all(b"<?xml version=\"1.0\"?>\n")?;
     w.write_all(b"<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n")?;
     w.write_all(b"  <UnstructuredGrid>\n")?;
     writeln!(w, "    <Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">")?;
     w.write_all(b"      <Points>\n")?;
-    data_array(w, "Float32", "Points", 3, &le_f32(frame.points.iter().flat_map(|p| [p[0], p[1], p[2]])))?;
+    data_array(w, "Float32", "Points", 3, &le_f32(frame.points().flat_map(|p| [p[0], p[1], p[2]])))?;
     w.write_all(b"      </Points>\n      <Cells>\n")?;
     data_array(w, "Int32", "connectivity", 1, &le_i32(0..n as i32))?;
     data_array(w, "Int32", "offsets", 1, &le_i32(1..=n as i32))?;
@@ -52,7 +52,7 @@ pub fn write_vtu_to(w: &mut impl Write, frame: &Frame) -> io::Result<()> {
     w.write_all(b"      </Cells>\n")?;
     writeln!(w, "      <PointData Scalars=\"{}\">", FIELDS[0])?;
     for (k, name) in FIELDS.iter().enumerate() {
-        data_array(w, "Float32", name, 1, &le_f32(frame.points.iter().map(|p| p[3 + k])))?;
+        data_array(w, "Float32", name, 1, &le_f32(frame.points().map(|p| p[3 + k])))?;
     }
     w.write_all(b"      </PointData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n")
 }

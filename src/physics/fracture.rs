@@ -40,9 +40,9 @@ pub const CONE_TOLERANCE: f64 = 1e-9;
 pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], cone: f64) -> Vec<usize> {
     let v = |i: usize| Vector3::new(x0[i][0], x0[i][1], x0[i][2]);
     let mut out = Vec::new();
-    let mut remove = |i: usize, kij: usize, j: u32| {
+    let mut remove = |i: usize, kij: usize, j: usize| {
         out.push(kij);
-        if let Some(kji) = pairs.find(j as usize, i as u32) {
+        if let Some(kji) = pairs.find(j, i) {
             out.push(kji);
         }
     };
@@ -53,11 +53,10 @@ pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) ->
                 continue;
             }
             // `i` had `f` as a neighbour: the pair goes, and so does every pair of `i` through the cone behind `f`.
-            let i = pairs.neighbours[kf] as usize;
-            remove(f, kf, i as u32);
-            for ki in pairs.range(i) {
-                let j = pairs.neighbours[ki];
-                if active(ki) && j as usize != f && hidden_behind(v(i), v(f), v(j as usize), cone) {
+            let i = pairs.neighbour(f, kf);
+            remove(f, kf, i);
+            for (ki, j) in pairs.row(i) {
+                if active(ki) && j != f && hidden_behind(v(i), v(f), v(j), cone) {
                     remove(i, ki, j);
                 }
             }
@@ -72,9 +71,9 @@ pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) ->
 pub fn touched_particles(pairs: &Pairs, removed: &[usize]) -> Vec<u32> {
     let mut owner = Vec::with_capacity(removed.len() * 2);
     for &k in removed {
-        let i = pairs.offsets.partition_point(|&o| o as usize <= k) - 1;
+        let i = pairs.owner(k);
         owner.push(i as u32);
-        owner.push(pairs.neighbours[k]);
+        owner.push(pairs.neighbour(i, k) as u32);
     }
     owner.sort_unstable();
     owner.dedup();
@@ -132,9 +131,9 @@ mod tests {
         let pairs = crate::scene::neighbours::build(&x, &body, 2.5);
         let all = |_: usize| true;
         let removed = pairs_to_remove(&pairs, &x, all, &[3], DX);
-        let has = |i: usize, j: u32| removed.contains(&pairs.find(i, j).unwrap());
+        let has = |i: usize, j: usize| removed.contains(&pairs.find(i, j).unwrap());
         for (i, j) in [(3, 1), (3, 2), (3, 4), (3, 5), (2, 4)] {
-            assert!(has(i, j) && has(j as usize, i as u32), "pair ({i}, {j})");
+            assert!(has(i, j) && has(j, i), "pair ({i}, {j})");
         }
         assert!(!has(1, 2) && !has(4, 5), "pairs on one side stay");
         let two = pairs_to_remove(&pairs, &x, all, &[1, 5], DX);

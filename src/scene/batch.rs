@@ -61,13 +61,13 @@ impl Scene {
             v0: Vec::new(),
             prescribed: Vec::new(),
             d0: Vec::new(),
-            pairs: Pairs { offsets: vec![0], neighbours: Vec::new() },
+            pairs: Pairs::default(),
             probes: Probes::default(),
             bodies: Vec::new(),
             ..first.clone()
         };
         for s in scenes {
-            let (n0, p0, b0) = (out.len(), out.pairs.len(), out.bodies.len());
+            let (n0, b0) = (out.len(), out.bodies.len());
             out.x0.extend_from_slice(&s.x0);
             out.mass.extend_from_slice(&s.mass);
             out.volume.extend_from_slice(&s.volume);
@@ -76,8 +76,7 @@ impl Scene {
             out.v0.extend_from_slice(&s.v0);
             out.prescribed.extend_from_slice(&s.prescribed);
             out.d0.extend_from_slice(&s.d0);
-            out.pairs.offsets.extend(shift(&s.pairs.offsets[1..], p0));
-            out.pairs.neighbours.extend(shift(&s.pairs.neighbours, n0));
+            out.pairs.append(&s.pairs);
             out.probes.neck.extend(shift(&s.probes.neck, n0));
             out.probes.outside.extend(shift(&s.probes.outside, n0));
             out.probes.moving_end.extend(shift(&s.probes.moving_end, n0));
@@ -112,9 +111,10 @@ mod tests {
         assert_eq!(s.pairs.len(), a.pairs.len() + b.pairs.len());
         for i in 0..n {
             let (ra, rb) = (s.pairs.range(i), s.pairs.range(n + i));
-            assert_eq!(&s.pairs.neighbours[ra], &a.pairs.neighbours[a.pairs.range(i)][..]);
-            let shifted: Vec<u32> = b.pairs.neighbours[b.pairs.range(i)].iter().map(|&j| j + n as u32).collect();
-            assert_eq!(&s.pairs.neighbours[rb], &shifted[..]);
+            let js = |p: &Pairs, i: usize, r| p.js(i, r).collect::<Vec<_>>();
+            assert_eq!(js(&s.pairs, i, ra), js(&a.pairs, i, a.pairs.range(i)));
+            let shifted: Vec<usize> = js(&b.pairs, i, b.pairs.range(i)).iter().map(|&j| j + n).collect();
+            assert_eq!(js(&s.pairs, n + i, rb), shifted);
         }
     }
 

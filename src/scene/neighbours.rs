@@ -2,31 +2,188 @@
 
 use rayon::prelude::*;
 
-/// Neighbour lists in compressed-sparse-row form: the neighbours of `i` are
-/// `neighbours[offsets[i]..offsets[i+1]]`, sorted ascending, self excluded. Pair `k` is `(i, neighbours[k])`.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Neighbour lists in compressed-sparse-row form: the neighbours of `i` are the CSR entries
+/// `offsets[i]..offsets[i+1]`, sorted ascending, self excluded. Pair `k` is `(i, neighbour(i, k))`.
+///
+/// Each entry is stored as the offset `j - i` in 16 bits wherever every offset of the scene fits (all the
+/// shipped scenes: the largest is 73 in bar-5k, 1,057 in bar-366k, 28,067 in the 8 kV ring at 0.0625 mm),
+/// else as `j` in 32 bits: the 366k bar's 26 M pairs take 52 MB instead of 105. The device's neighbour list
+/// (`gpu::NeighbourList`) uses the same 16-bit offsets.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Pairs {
     pub offsets: Vec<u32>,
-    pub neighbours: Vec<u32>,
+    store: Store,
 }
 
+#[derive(Clone, Debug, PartialEq)]
+enum Store {
+    /// `j - i` of each entry.
+    Offsets(Vec<i16>),
+    /// `j` of each entry.
+    Plain(Vec<u32>),
+}
+
+impl Default for Pairs {
+    fn default() -> Self {
+        Pairs { offsets: vec![0], store: Store::Offsets(Vec::new()) }
+    }
+}
+
+/// The neighbours `j` of one particle at a run of its CSR entries, in order ([`Pairs::js`]).
+#[derive(Clone)]
+pub enum Js<'a> {
+    Offsets { i: isize, it: std::slice::Iter<'a, i16> },
+    Plain(std::slice::Iter<'a, u32>),
+}
+
+impl Iterator for Js<'_> {
+    type Item = usize;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<usize> {
+        match self {
+            Js::Offsets { i, it } => it.next().map(|&o| (*i + o as isize) as usize),
+            Js::Plain(it) => it.next().map(|&j| j as usize),
+        }
+    }
+
+    #[inline]
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        match self {
+            Js::Offsets { it, .. } => it.size_hint(),
+            Js::Plain(it) => it.size_hint(),
+        }
+    }
+}
+
+impl ExactSizeIterator for Js<'_> {}
+
 impl Pairs {
+    /// The pairs of `rows` (row `i`: the sorted neighbours of particle `i`), in 16-bit offsets where every
+    /// one fits.
+    pub fn from_rows<R: AsRef<[u32]>>(rows: impl IntoIterator<Item = R>) -> Pairs {
+        let mut p = Pairs::default();
+        for r in rows {
+            p.push_row(r.as_ref());
+        }
+        p
+    }
+
+    /// No pairs yet, with room for `particles` rows and `entries` pairs (in the 16-bit store).
+    pub fn with_capacity(particles: usize, entries: usize) -> Pairs {
+        let mut offsets = Vec::with_capacity(particles + 1);
+        offsets.push(0);
+        Pairs { offsets, store: Store::Offsets(Vec::with_capacity(entries)) }
+    }
+
+    /// Appends the row of the next particle (its sorted neighbours).
+    pub fn push_row(&mut self, js: &[u32]) {
+        let i = self.offsets.len() as i64 - 1;
+        let fits = js.iter().all(|&j| i16::try_from(j as i64 - i).is_ok());
+        if !fits && matches!(self.store, Store::Offsets(_)) {
+            self.store = Store::Plain(self.plain_entries());
+        }
+        match &mut self.store {
+            Store::Offsets(o) => o.extend(js.iter().map(|&j| (j as i64 - i) as i16)),
+            Store::Plain(p) => p.extend_from_slice(js),
+        }
+        self.offsets.push(self.len() as u32);
+    }
+
+    /// Every entry's `j` (u32), whatever the storage.
+    fn plain_entries(&self) -> Vec<u32> {
+        (0..self.offsets.len() - 1).flat_map(|i| self.js(i, self.range(i)).map(|j| j as u32)).collect()
+    }
+
     pub fn len(&self) -> usize {
-        self.neighbours.len()
+        match &self.store {
+            Store::Offsets(o) => o.len(),
+            Store::Plain(p) => p.len(),
+        }
     }
 
     pub fn is_empty(&self) -> bool {
-        self.neighbours.is_empty()
+        self.len() == 0
+    }
+
+    /// Number of particles.
+    pub fn particles(&self) -> usize {
+        self.offsets.len() - 1
     }
 
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
         self.offsets[i] as usize..self.offsets[i + 1] as usize
     }
 
-    /// The index of pair `(i, j)` in the CSR arrays, if `j` is a reference neighbour of `i`.
-    pub fn find(&self, i: usize, j: u32) -> Option<usize> {
+    /// The neighbours `j` of particle `i` at its CSR entries `ks` (a part of `range(i)`), in order.
+    #[inline(always)]
+    pub fn js(&self, i: usize, ks: std::ops::Range<usize>) -> Js<'_> {
+        match &self.store {
+            Store::Offsets(o) => Js::Offsets { i: i as isize, it: o[ks].iter() },
+            Store::Plain(p) => Js::Plain(p[ks].iter()),
+        }
+    }
+
+    /// The pairs of particle `i`: `(k, j)` for each of its CSR entries `k`.
+    #[inline]
+    pub fn row(&self, i: usize) -> std::iter::Zip<std::ops::Range<usize>, Js<'_>> {
         let r = self.range(i);
-        self.neighbours[r.clone()].binary_search(&j).ok().map(|k| r.start + k)
+        r.clone().zip(self.js(i, r))
+    }
+
+    /// The neighbour `j` of pair `k` of particle `i` (`k` in `range(i)`).
+    #[inline]
+    pub fn neighbour(&self, i: usize, k: usize) -> usize {
+        match &self.store {
+            Store::Offsets(o) => (i as isize + o[k] as isize) as usize,
+            Store::Plain(p) => p[k] as usize,
+        }
+    }
+
+    /// The particle whose row holds CSR entry `k`.
+    pub fn owner(&self, k: usize) -> usize {
+        self.offsets.partition_point(|&o| o as usize <= k) - 1
+    }
+
+    /// The index of pair `(i, j)` in the CSR arrays, if `j` is a reference neighbour of `i`.
+    pub fn find(&self, i: usize, j: usize) -> Option<usize> {
+        let r = self.range(i);
+        let at = match &self.store {
+            Store::Offsets(o) => i16::try_from(j as i64 - i as i64).ok().and_then(|d| o[r.clone()].binary_search(&d).ok()),
+            Store::Plain(p) => p[r.clone()].binary_search(&(j as u32)).ok(),
+        };
+        at.map(|k| r.start + k)
+    }
+
+    /// The entries as 16-bit offsets `j - i`, where they are stored so.
+    pub fn offsets16(&self) -> Option<&[i16]> {
+        match &self.store {
+            Store::Offsets(o) => Some(o),
+            Store::Plain(_) => None,
+        }
+    }
+
+    /// The entries as `j` in 32 bits (a copy where they are stored as offsets).
+    pub fn plain(&self) -> std::borrow::Cow<'_, [u32]> {
+        match &self.store {
+            Store::Offsets(_) => std::borrow::Cow::Owned(self.plain_entries()),
+            Store::Plain(p) => std::borrow::Cow::Borrowed(p),
+        }
+    }
+
+    /// `self` followed by `other`, whose particle indices are shifted by `self.particles()`.
+    pub fn append(&mut self, other: &Pairs) {
+        let (shift, base) = (self.particles(), self.len() as u32);
+        match (&mut self.store, &other.store) {
+            // An offset j - i is the same after both ends are shifted.
+            (Store::Offsets(a), Store::Offsets(b)) => a.extend_from_slice(b),
+            _ => {
+                let mut a = self.plain().into_owned();
+                a.extend(other.plain().iter().map(|&j| j + shift as u32));
+                self.store = Store::Plain(a);
+            }
+        }
+        self.offsets.extend(other.offsets[1..].iter().map(|&o| o + base));
     }
 }
 
@@ -34,7 +191,7 @@ impl Pairs {
 pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
     let n = x.len();
     if n == 0 {
-        return Pairs { offsets: vec![0], neighbours: vec![] };
+        return Pairs::default();
     }
     let (lo, hi) = super::bounds(x).expect("non-empty");
     let dims: [usize; 3] = std::array::from_fn(|a| (((hi[a] - lo[a]) / radius).floor() as usize + 1).max(1));
@@ -88,18 +245,15 @@ pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
     };
     // Blocks of particles searched in parallel and appended in order: the transient lists stay small
     // (the 366k bar has ~28M pairs; one Vec per particle for all of them would double the peak memory).
-    let mut offsets = Vec::with_capacity(n + 1);
-    offsets.push(0u32);
     let total: usize = (0..n).into_par_iter().map(|i| search(i).len()).sum();
-    let mut neighbours = Vec::with_capacity(total);
+    let mut pairs = Pairs::with_capacity(n, total);
     for block in (0..n).collect::<Vec<_>>().chunks(8192) {
         let lists: Vec<Vec<u32>> = block.par_iter().map(|&i| search(i)).collect();
         for l in lists {
-            neighbours.extend_from_slice(&l);
-            offsets.push(neighbours.len() as u32);
+            pairs.push_row(&l);
         }
     }
-    Pairs { offsets, neighbours }
+    pairs
 }
 
 #[cfg(test)]
@@ -124,10 +278,52 @@ mod tests {
                 .filter(|&j| j != i && body[i] == body[j] && (0..3).map(|a| (x[i][a] - x[j][a]).powi(2)).sum::<f64>() < r * r)
                 .map(|j| j as u32)
                 .collect();
-            assert_eq!(&p.neighbours[p.range(i)], &brute[..]);
+            let row: Vec<u32> = p.row(i).map(|(_, j)| j as u32).collect();
+            assert_eq!(row, brute);
             for &j in &brute {
-                assert!(p.find(j as usize, i as u32).is_some());
+                assert!(p.find(j as usize, i).is_some());
             }
         }
+        assert!(p.offsets16().is_some(), "small offsets are stored in 16 bits");
+    }
+
+    /// The same pairs stored as 16-bit offsets and, once one offset does not fit, as plain indices: every
+    /// accessor gives the same answers, and appending shifts the second scene's indices.
+    #[test]
+    fn both_stores_read_alike() {
+        let rows: Vec<Vec<u32>> = vec![vec![1, 2], vec![0, 2], vec![0, 1]];
+        let small = Pairs::from_rows(&rows);
+        assert!(small.offsets16().is_some());
+        let mut far = rows.clone();
+        far.push(vec![40_000]);
+        far.extend((4..40_000).map(|_| vec![]));
+        far.push(vec![3]);
+        let big = Pairs::from_rows(&far);
+        assert!(big.offsets16().is_none(), "an offset of 39,997 takes the plain store");
+        for (i, r) in rows.iter().enumerate() {
+            for p in [&small, &big] {
+                assert_eq!(p.row(i).map(|(_, j)| j as u32).collect::<Vec<_>>(), *r);
+                for (k, j) in p.row(i) {
+                    assert_eq!(p.neighbour(i, k), j);
+                    assert_eq!(p.find(i, j), Some(k));
+                    assert_eq!(p.owner(k), i);
+                }
+                assert_eq!(p.find(i, i), None);
+            }
+        }
+        assert_eq!(big.find(3, 40_000), Some(6));
+        assert_eq!(big.find(40_000, 3), Some(7));
+        assert_eq!(&*small.plain(), &[1, 2, 0, 2, 0, 1]);
+        let mut two = small.clone();
+        two.append(&small);
+        assert!(two.offsets16().is_some());
+        assert_eq!(two.row(4).map(|(_, j)| j).collect::<Vec<_>>(), vec![3, 5]);
+        let mut mixed = small.clone();
+        mixed.append(&big);
+        assert!(mixed.offsets16().is_none());
+        assert_eq!(mixed.particles(), 3 + far.len());
+        assert_eq!(mixed.row(4).map(|(_, j)| j).collect::<Vec<_>>(), vec![3, 5]);
+        assert_eq!(mixed.row(6).map(|(_, j)| j).collect::<Vec<_>>(), vec![40_003]);
+        assert_eq!(mixed.row(3 + far.len() - 1).map(|(_, j)| j).collect::<Vec<_>>(), vec![6]);
     }
 }

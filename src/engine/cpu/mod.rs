@@ -150,7 +150,7 @@ impl CpuEngine {
         let h = sc.numerics.h;
         let mut sums = KernelSums::new(sc.volume[i], h);
         for k in sc.pairs.range(i).filter(|&k| self.active[k >> 5] >> (k & 31) & 1 == 1) {
-            let j = sc.pairs.neighbours[k] as usize;
+            let j = sc.pairs.neighbour(i, k);
             sums.add(v3(&sc.x0[i]) - v3(&sc.x0[j]), sc.volume[j], h);
         }
         correction(&sums, sc.numerics.kernel_mode)
@@ -220,8 +220,8 @@ impl CpuEngine {
             self.active[k >> 5] &= !(1u32 << (k & 31));
         }
         for &k in &removed {
-            let i = sc.pairs.offsets.partition_point(|&o| o as usize <= k) - 1;
-            self.half.remove(&sc.pairs, &mut self.half_active, i, sc.pairs.neighbours[k] as usize);
+            let i = sc.pairs.owner(k);
+            self.half.remove(&sc.pairs, &mut self.half_active, i, sc.pairs.neighbour(i, k));
         }
         let continuous = sc.numerics.renormalisation == Renormalisation::Continuous;
         for i in touched_particles(&sc.pairs, &removed) {

@@ -57,24 +57,19 @@ impl Order {
             to_engine[s as usize] = k as u32;
         }
         // The same pairs, rows in engine order, each row sorted (as the scene's CSR rows are).
-        let (mut offsets, mut neighbours) = (Vec::with_capacity(n + 1), Vec::with_capacity(scene.pairs.len()));
-        offsets.push(0u32);
+        let mut pairs = Pairs::with_capacity(n, scene.pairs.len());
         let mut row = Vec::new();
         for &s in &to_scene {
             row.clear();
-            row.extend(scene.pairs.neighbours[scene.pairs.range(s as usize)].iter().map(|&j| to_engine[j as usize]));
+            row.extend(scene.pairs.js(s as usize, scene.pairs.range(s as usize)).map(|j| to_engine[j]));
             row.sort_unstable();
-            neighbours.extend_from_slice(&row);
-            offsets.push(neighbours.len() as u32);
+            pairs.push_row(&row);
         }
-        let pairs = Pairs { offsets, neighbours };
         let mut pair_to_engine = vec![0u32; scene.pairs.len()];
         for i in 0..n {
-            let r = pairs.range(to_engine[i] as usize);
-            for k in scene.pairs.range(i) {
-                let j = to_engine[scene.pairs.neighbours[k] as usize];
-                let at = pairs.neighbours[r.clone()].binary_search(&j).expect("the same pairs in both orders");
-                pair_to_engine[k] = (r.start + at) as u32;
+            for (k, j) in scene.pairs.row(i) {
+                let at = pairs.find(to_engine[i] as usize, to_engine[j] as usize).expect("the same pairs in both orders");
+                pair_to_engine[k] = at as u32;
             }
         }
         let map = |v: &[u32]| v.iter().map(|&i| to_engine[i as usize]).collect();

@@ -14,6 +14,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
+use crate::scene::neighbours::Js;
 use crate::scene::{Pairs, Scene};
 
 /// [`HalfPairs::activity`] bit: the term goes to the lower particle `i`.
@@ -48,7 +49,7 @@ impl HalfPairs {
         offsets.push(0u32);
         for i in 0..n {
             let r = pairs.range(i);
-            let below = pairs.neighbours[r.clone()].partition_point(|&nb| nb as usize <= i);
+            let below = pairs.js(i, r.clone()).take_while(|&nb| nb <= i).count();
             first.push((r.start + below) as u32);
             offsets.push(offsets[i] + (r.len() - below) as u32);
         }
@@ -94,11 +95,10 @@ impl HalfPairs {
         let mut out = vec![0u8; self.len()];
         for i in 0..scene.len() {
             let mut h = self.range(i).start;
-            for k in pairs.range(i) {
-                let j = pairs.neighbours[k];
-                if j as usize > i {
+            for (k, j) in pairs.row(i) {
+                if j > i {
                     // Reference pairs are symmetric (one radius search): the mirror exists.
-                    let back = pairs.find(j as usize, i as u32).is_some_and(&active);
+                    let back = pairs.find(j, i).is_some_and(&active);
                     out[h] = (active(k) as u8 * TO_I) | (back as u8 * TO_J);
                     h += 1;
                 }
@@ -110,7 +110,7 @@ impl HalfPairs {
     /// The upper particles of the half pairs of `i` (of `range(i)`, in order): the tail of its row in `pairs`,
     /// the scene's CSR these half pairs were built from.
     #[inline(always)]
-    pub(super) fn js<'a>(&self, pairs: &'a Pairs, i: usize) -> &'a [u32] {
+    pub(super) fn js<'a>(&self, pairs: &'a Pairs, i: usize) -> Js<'a> {
         tail(pairs, &self.first, i)
     }
 
@@ -118,8 +118,8 @@ impl HalfPairs {
     pub(super) fn remove(&self, pairs: &Pairs, activity: &mut [u8], i: usize, j: usize) {
         let (lo, hi, bit) = if i < j { (i, j, TO_I) } else { (j, i, TO_J) };
         let r = self.range(lo);
-        if let Ok(h) = self.js(pairs, lo).binary_search(&(hi as u32)) {
-            activity[r.start + h] &= !bit;
+        if let Some(k) = pairs.find(lo, hi) {
+            activity[r.start + k - self.first[lo] as usize] &= !bit;
         }
     }
 
@@ -151,19 +151,19 @@ impl HalfPairs {
 
 /// The neighbours of `i` above it: the tail of its sorted row in `pairs`, from `first[i]` on.
 #[inline(always)]
-fn tail<'a>(pairs: &'a Pairs, first: &[u32], i: usize) -> &'a [u32] {
-    &pairs.neighbours[first[i] as usize..pairs.offsets[i + 1] as usize]
+fn tail<'a>(pairs: &'a Pairs, first: &[u32], i: usize) -> Js<'a> {
+    pairs.js(i, first[i] as usize..pairs.offsets[i + 1] as usize)
 }
 
 /// The indices the block `r` writes: its particles and the upper ends of their half pairs (each row's tail
 /// from `first[i]`), as sorted disjoint intervals.
 fn write_set(pairs: &Pairs, first: &[u32], r: Range<usize>) -> Vec<Range<usize>> {
-    let mut js: Vec<u32> = r.clone().flat_map(|i| tail(pairs, first, i).iter().copied()).collect();
-    js.extend(r.start as u32..r.end as u32);
+    let mut js: Vec<usize> = r.clone().flat_map(|i| tail(pairs, first, i)).collect();
+    js.extend(r.start..r.end);
     js.sort_unstable();
     js.dedup();
     let mut out: Vec<Range<usize>> = Vec::new();
-    for j in js.into_iter().map(|j| j as usize) {
+    for j in js {
         match out.last_mut() {
             Some(last) if last.end == j => last.end = j + 1,
             _ => out.push(j..j + 1),

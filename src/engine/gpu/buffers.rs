@@ -13,9 +13,9 @@ use crate::scene::{Pairs, Scene};
 
 const VEC4: u64 = 16;
 /// Bytes per host chunk of uploads and read-backs.
-const CHUNK: u64 = 16 << 20;
+const CHUNK: u64 = 4 << 20;
 /// Uploads queued before the queue is flushed (bounds the driver's staging memory).
-const FLUSH: u64 = 32 << 20;
+const FLUSH: u64 = 8 << 20;
 
 /// Every buffer, named after what it holds. Per particle unless noted:
 /// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, 0) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
@@ -71,6 +71,10 @@ pub struct Buffers {
     pub body_forces: wgpu::Buffer,
     /// How `nbr` stores the neighbours (the shaders' `NBR_PACKED`).
     pub neighbours: NeighbourList,
+    /// Whether `f_off` holds every particle's `F_off` (the shaders' `HAS_F_OFF`): where the scene keeps `F`
+    /// continuous (`numerics.renormalisation = "continuous"`, the only writer), or a loaded state brings a
+    /// non-zero one ([`Buffers::store_f_off`]). Else it is one placeholder row (17 MB less at 366k).
+    pub f_off_full: bool,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -88,7 +92,7 @@ pub enum NeighbourList {
 }
 
 impl NeighbourList {
-    /// Packed where every `j - i` of `pairs` fits in 16 bits.
+    /// Packed where every `j - i` of `pairs` fits in 16 bits (where the host stores them so).
     pub fn of(pairs: &Pairs) -> NeighbourList {
         if Self::fits(pairs) {
             NeighbourList::Packed
@@ -99,8 +103,7 @@ impl NeighbourList {
 
     /// Whether every `j - i` of `pairs` fits in 16 bits.
     pub fn fits(pairs: &Pairs) -> bool {
-        (0..pairs.offsets.len().saturating_sub(1))
-            .all(|i| pairs.neighbours[pairs.offsets[i] as usize..pairs.offsets[i + 1] as usize].iter().all(|&j| i16::try_from(j as i64 - i as i64).is_ok()))
+        pairs.offsets16().is_some()
     }
 
     pub fn is_packed(self) -> bool {
@@ -192,6 +195,7 @@ impl Buffers {
         let nb = body_table.len() as u64;
         let d = &gpu.device;
         let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
+        let f_off_full = scene.numerics.renormalisation == crate::scene::Renormalisation::Continuous;
         let b = Buffers {
             params: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("params"),
@@ -208,7 +212,7 @@ impl Buffers {
             hdef: vec4s("hdef", MAT_ROWS as u64),
             fdot: vec4s("fdot", MAT_ROWS as u64),
             // As large as hdef (checked against the binding limit above).
-            f_off: vec4s("f_off", MAT_ROWS as u64),
+            f_off: storage(d, "f_off", if f_off_full { n } else { 1 } * MAT_ROWS as u64 * VEC4),
             stress: vec4s("stress", STRESS_ROWS as u64),
             scal: vec4s("scal", 1),
             scal2: vec4s("scal2", 1),
@@ -234,6 +238,7 @@ impl Buffers {
             body_load: storage(d, "body_load", nb * std::mem::size_of::<BodyForce>() as u64),
             body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
             neighbours,
+            f_off_full,
             origin,
         };
         let mut up = Uploader::new(gpu);
@@ -260,10 +265,10 @@ impl Buffers {
         }
         up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));
         match neighbours {
-            NeighbourList::Plain => up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.neighbours)),
+            NeighbourList::Plain => up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.plain())),
             NeighbourList::Packed => {
-                let mut packer = Packer { pairs: &scene.pairs, row: 0 };
-                up.items(&b.nbr, npairs.div_ceil(2) as usize, |w| packer.word(w));
+                let o = scene.pairs.offsets16().expect("a packed list is built from 16-bit offsets");
+                up.items(&b.nbr, npairs.div_ceil(2) as usize, |w| packed_word(o, w));
             }
         }
         up.bytes(&b.bodies, 0, bytemuck::cast_slice(&body_table));
@@ -271,32 +276,22 @@ impl Buffers {
         up.flush();
         Ok(b)
     }
+
+    /// Makes `f_off` hold every particle's `F_off` (zero until uploaded) where it was the placeholder. The
+    /// passes that bind it must be built again.
+    pub fn store_f_off(&mut self, gpu: &Gpu, n: usize) {
+        if !self.f_off_full {
+            self.f_off = storage(&gpu.device, "f_off", (n * MAT_ROWS) as u64 * VEC4);
+            self.f_off_full = true;
+        }
+    }
 }
 
-/// The words of the packed neighbour list, asked for in increasing order.
-struct Packer<'a> {
-    pairs: &'a Pairs,
-    /// The row of the last pair packed.
-    row: usize,
-}
-
-impl Packer<'_> {
-    /// Offset `j - i` of pair `k` in 16 bits (0 past the end).
-    fn half(&mut self, k: usize) -> u32 {
-        let p = self.pairs;
-        if k >= p.neighbours.len() {
-            return 0;
-        }
-        while p.offsets[self.row + 1] as usize <= k {
-            self.row += 1;
-        }
-        (p.neighbours[k] as i64 - self.row as i64) as i16 as u16 as u32
-    }
-
-    /// Word `w`: pair `2w` in the low half, `2w + 1` in the high half.
-    fn word(&mut self, w: usize) -> u32 {
-        self.half(2 * w) | (self.half(2 * w + 1) << 16)
-    }
+/// Word `w` of the packed neighbour list from the host's 16-bit offsets: pair `2w` in the low half, `2w + 1`
+/// in the high half (0 past the end).
+fn packed_word(offsets: &[i16], w: usize) -> u32 {
+    let half = |k: usize| offsets.get(k).map_or(0, |&o| o as u16 as u32);
+    half(2 * w) | (half(2 * w + 1) << 16)
 }
 
 fn bbox_centre(x: &[[f64; 3]]) -> [f64; 3] {
@@ -410,13 +405,7 @@ mod tests {
     }
 
     fn pairs(rows: &[&[u32]]) -> Pairs {
-        let mut offsets = vec![0u32];
-        let mut neighbours = Vec::new();
-        for r in rows {
-            neighbours.extend_from_slice(r);
-            offsets.push(neighbours.len() as u32);
-        }
-        Pairs { offsets, neighbours }
+        Pairs::from_rows(rows)
     }
 
     #[test]
@@ -431,12 +420,11 @@ mod tests {
         let p = pairs(&refs);
         assert_eq!(p.len() % 2, 1);
         assert_eq!(NeighbourList::of(&p), NeighbourList::Packed);
-        let mut packer = Packer { pairs: &p, row: 0 };
-        let words: Vec<u32> = (0..p.len().div_ceil(2)).map(|w| packer.word(w)).collect();
+        let words: Vec<u32> = (0..p.len().div_ceil(2)).map(|w| packed_word(p.offsets16().unwrap(), w)).collect();
         assert_eq!(NeighbourList::Packed.bytes(p.len() as u64), 4 * words.len() as u64);
         for i in 0..rows.len() {
-            for k in p.offsets[i] as usize..p.offsets[i + 1] as usize {
-                assert_eq!(unpack(&words, i, k), p.neighbours[k], "pair {k} of row {i}");
+            for (k, j) in p.row(i) {
+                assert_eq!(unpack(&words, i, k) as usize, j, "pair {k} of row {i}");
             }
         }
     }

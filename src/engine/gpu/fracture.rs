@@ -171,7 +171,7 @@ pub fn cone_table(scene: &Scene) -> Result<Vec<u32>, String> {
         .with_min_len(64)
         .map(|i| {
             let xi = v(i);
-            let row = &pairs.neighbours[pairs.range(i)];
+            let row: Vec<u32> = pairs.js(i, pairs.range(i)).map(|j| j as u32).collect();
             // X_j - X_i of the row, by component, and squared lengths (for a vectorised prefilter).
             let rel: Vec<Vector3<f64>> = row.iter().map(|&j| v(j as usize) - xi).collect();
             let (rx, ry, rz): (Vec<f64>, Vec<f64>, Vec<f64>) = (rel.iter().map(|r| r.x).collect(), rel.iter().map(|r| r.y).collect(), rel.iter().map(|r| r.z).collect());

@@ -19,6 +19,7 @@ pub mod transfer;
 use std::sync::Arc;
 
 use super::{Engine, Pass, State};
+use crate::bench::hardware::memtrace;
 use crate::loading::BodyLoading;
 use crate::scene::Scene;
 use buffers::Buffers;
@@ -74,8 +75,10 @@ impl GpuEngine {
 
     fn build(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
         let gpu = device::open()?;
+        memtrace("gpu engine: adapter open");
         let params = Params::new(&scene, 0.0);
         let buffers = Buffers::new(&gpu, &scene, &params, neighbours)?;
+        memtrace("gpu engine: buffers, static uploads");
         let d = &gpu.device;
         let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),
@@ -94,7 +97,9 @@ impl GpuEngine {
             time: 0.0,
             dt: 0.0,
         };
+        memtrace("gpu engine: pipelines");
         transfer::upload_initial(&engine.gpu, &engine.buffers, &scene);
+        memtrace("gpu engine: initial state");
         if scene.model.damage {
             engine.ensure_fracture()?;
         }
@@ -103,6 +108,7 @@ impl GpuEngine {
         engine.stress.record_form_q(&mut enc, engine.n());
         engine.gpu.queue.submit([enc.finish()]);
         engine.gpu.wait();
+        memtrace("gpu engine: first dispatch");
         Ok(engine)
     }
 
@@ -118,12 +124,13 @@ impl GpuEngine {
         Ok(())
     }
 
-    /// Whether `F_off` may be non-zero (else a host copy leaves it out): once a particle has failed, for good.
+    /// Whether `F_off` may be non-zero (else a host copy leaves it out): once a particle has failed, for good,
+    /// where `F_off` is stored at all (`Buffers::f_off_full`; else it is zero).
     fn f_off_may_be_set(&mut self) -> bool {
-        if self.f_off_zero && self.fracture.is_some() && self.failures() > 0 {
+        if self.f_off_zero && self.buffers.f_off_full && self.fracture.is_some() && self.failures() > 0 {
             self.f_off_zero = false;
         }
-        !self.f_off_zero
+        !self.f_off_zero && self.buffers.f_off_full
     }
 
     /// Triples in the fracture pass's cone table (`None` before the pass is built).
@@ -172,6 +179,17 @@ impl Engine for GpuEngine {
 
     fn load(&mut self, state: &State) {
         self.f_off_zero = state.f_offset.iter().flatten().all(|&x| x == 0.0);
+        if !self.f_off_zero && !self.buffers.f_off_full {
+            // A state with F_off in an engine that had no room for it (a recompute scene: only a continuous
+            // one writes F_off): store it, and rebuild the passes that bind it.
+            self.buffers.store_f_off(&self.gpu, self.scene.len());
+            self.deformation = DeformationPass::new(&self.gpu.device, &self.buffers);
+            if self.fracture.take().is_some() {
+                if let Err(e) = self.ensure_fracture() {
+                    panic!("gpu engine: {e}");
+                }
+            }
+        }
         self.step = state.step;
         self.time = state.time;
         self.dt = state.dt;

@@ -29,9 +29,22 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
 /// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::buffers::NeighbourList).
 pub const NBR_PACKED: &str = "NBR_PACKED";
 
-/// The override constants of pass `file` (only a shader that declares one may be given it).
-pub fn overrides(file: &str, packed: bool) -> Vec<(&'static str, f64)> {
-    if PAIR_LOOPS.contains(&file) { vec![(NBR_PACKED, if packed { 1.0 } else { 0.0 })] } else { Vec::new() }
+/// The override constant of `deformation.wgsl`: whether `f_off` holds `F_off` for every particle
+/// (gpu::buffers::Buffers::f_off_full), else it is a placeholder and `F_off` is zero.
+pub const HAS_F_OFF: &str = "HAS_F_OFF";
+
+/// The override constants of pass `file` (only a shader that declares one may be given it): the layout of
+/// `nbr` (`packed`) and whether `F_off` is stored (`f_off`).
+pub fn overrides(file: &str, packed: bool, f_off: bool) -> Vec<(&'static str, f64)> {
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    let mut out = Vec::new();
+    if PAIR_LOOPS.contains(&file) {
+        out.push((NBR_PACKED, flag(packed)));
+    }
+    if file == "deformation.wgsl" {
+        out.push((HAS_F_OFF, flag(f_off)));
+    }
+    out
 }
 
 /// The full source of a pass shader (`common.wgsl` first, then the pass, then its fragments).
@@ -88,7 +101,9 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            assert_eq!(source(file).contains(&format!("override {NBR_PACKED}")), !overrides(file, true).is_empty(), "{file}");
+            let given = overrides(file, true, true);
+            assert_eq!(source(file).contains(&format!("override {NBR_PACKED}")), given.iter().any(|c| c.0 == NBR_PACKED), "{file}");
+            assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
         }
     }
 

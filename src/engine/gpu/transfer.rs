@@ -48,8 +48,10 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     // An observation has no Fdot (Engine::observe): the next deformation pass forms it.
     let with_fdot = st.fdot.len() == n;
     up.items(&b.fdot, MAT_ROWS * n, |e| if with_fdot { row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
-    let with_offset = st.f_offset.len() == n;
-    up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
+    if b.f_off_full {
+        let with_offset = st.f_offset.len() == n;
+        up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
+    }
     up.items(&b.stress, STRESS_ROWS * n, |e| {
         let (i, s) = (e / STRESS_ROWS, &st.s[e / STRESS_ROWS]);
         if e % STRESS_ROWS == 0 {
