@@ -221,7 +221,7 @@ impl CpuEngine {
         }
         for &k in &removed {
             let i = sc.pairs.owner(k);
-            self.half.remove(&sc.pairs, &mut self.half_active, i, sc.pairs.neighbour(i, k));
+            self.half.remove(&mut self.half_active, i, sc.pairs.neighbour(i, k));
         }
         let continuous = sc.numerics.renormalisation == Renormalisation::Continuous;
         for i in touched_particles(&sc.pairs, &removed) {

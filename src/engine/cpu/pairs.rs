@@ -9,7 +9,6 @@ use nalgebra::Vector3;
 use super::schedule::{HalfPairs, TO_I, TO_J};
 use super::v3;
 use crate::physics::kernel::Spline;
-use crate::scene::neighbours::Js;
 use crate::scene::Scene;
 
 /// The reference data every neighbour loop reads: positions, half pairs, their activity, the spline, and
@@ -67,7 +66,7 @@ impl PairKernels {
         for i in 0..scene.len() {
             let r = half.range(i);
             d.clear();
-            d.extend(half.js(&scene.pairs, i).map(|j| v3(&scene.x0[i]) - v3(&scene.x0[j])));
+            d.extend(half.js(i).iter().map(|&j| v3(&scene.x0[i]) - v3(&scene.x0[j as usize])));
             spline.rows(&d, &mut w[r.clone()], &mut g[r]);
         }
         Some(PairKernels { w, g })
@@ -103,18 +102,16 @@ impl Topology<'_> {
     #[inline(always)]
     pub(super) fn half_pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> HalfIter<'s> {
         let range = self.half.range(i);
-        let js = self.half.js(&self.scene.pairs, i);
+        let js = self.half.js(i);
         let fly = self.cache.is_none();
         if fly {
             rows.k.clear();
-            rows.j.clear();
             rows.d.clear();
             let xi = self.x(i);
-            for (k, j) in range.clone().zip(js.clone()) {
+            for (k, &j) in range.clone().zip(js) {
                 if self.half_active[k] != 0 {
                     rows.k.push(k as u32);
-                    rows.j.push(j as u32);
-                    rows.d.push(xi - self.x(j));
+                    rows.d.push(xi - self.x(j as usize));
                 }
             }
             let n = rows.k.len();
@@ -125,15 +122,15 @@ impl Topology<'_> {
         // The cached row as zipped slices: no bounds check per pair.
         let cached = self.cache.as_ref().filter(|_| !fly).map(|c| {
             let r = range.clone();
-            js.zip(&self.half_active[r.clone()]).zip(&c.w[r.clone()]).zip(&c.g[r])
+            js.iter().zip(&self.half_active[r.clone()]).zip(&c.w[r.clone()]).zip(&c.g[r])
         });
-        HalfIter { topo: self, cached, rows, r: 0 }
+        HalfIter { topo: self, cached, start: range.start, js, rows, r: 0 }
     }
 
     #[inline(always)]
-    fn pair(&self, k: usize, j: usize, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
+    fn pair(&self, k: usize, j: u32, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
         let a = self.half_active[k];
-        (a != 0).then_some(HalfPair { j, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
+        (a != 0).then_some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
     }
 
     /// The active neighbours `j` of `i` (its full row) with `(j, Wt_ij, gradWt_ij)`, evaluated on the fly
@@ -153,11 +150,14 @@ pub(super) struct HalfIter<'a> {
     topo: &'a Topology<'a>,
     /// The cache's row (`j`, activity, `Wt`, `gradWt`); `None` on the fly.
     cached: Option<CachedRow<'a>>,
+    /// The row's first half pair, and the row's upper particles (`HalfPairs::js`).
+    start: usize,
+    js: &'a [u32],
     rows: &'a Rows,
     r: usize,
 }
 
-type CachedRow<'a> = Zip<Zip<Zip<Js<'a>, slice::Iter<'a, u8>>, slice::Iter<'a, f64>>, slice::Iter<'a, Vector3<f64>>>;
+type CachedRow<'a> = Zip<Zip<Zip<slice::Iter<'a, u32>, slice::Iter<'a, u8>>, slice::Iter<'a, f64>>, slice::Iter<'a, Vector3<f64>>>;
 
 impl Iterator for HalfIter<'_> {
     type Item = HalfPair;
@@ -165,9 +165,9 @@ impl Iterator for HalfIter<'_> {
     #[inline(always)]
     fn next(&mut self) -> Option<HalfPair> {
         if let Some(row) = &mut self.cached {
-            for (((j, &a), &w), &g) in row.by_ref() {
+            for (((&j, &a), &w), &g) in row.by_ref() {
                 if a != 0 {
-                    return Some(HalfPair { j, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g });
+                    return Some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g });
                 }
             }
         } else {
@@ -175,7 +175,7 @@ impl Iterator for HalfIter<'_> {
                 let r = self.r;
                 self.r += 1;
                 let k = self.rows.k[r] as usize;
-                if let Some(p) = self.topo.pair(k, self.rows.j[r] as usize, self.rows.w[r], self.rows.g[r]) {
+                if let Some(p) = self.topo.pair(k, self.js[k - self.start], self.rows.w[r], self.rows.g[r]) {
                     return Some(p);
                 }
             }
@@ -189,7 +189,6 @@ impl Iterator for HalfIter<'_> {
 #[derive(Default)]
 pub(super) struct Rows {
     k: Vec<u32>,
-    j: Vec<u32>,
     d: Vec<Vector3<f64>>,
     w: Vec<f64>,
     g: Vec<Vector3<f64>>,

@@ -14,8 +14,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use crate::scene::neighbours::Js;
-use crate::scene::{Pairs, Scene};
+use crate::scene::Scene;
 
 /// [`HalfPairs::activity`] bit: the term goes to the lower particle `i`.
 pub(super) const TO_I: u8 = 1;
@@ -26,14 +25,16 @@ pub(super) const TO_J: u8 = 2;
 /// amortises its scheduling over ~10^4 pairs.
 const BLOCK: usize = 256;
 
-/// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours. The
-/// upper particles are not stored again: a row of the scene's CSR is sorted, so the `j > i` of `i` are its
-/// tail, from `first[i]` on ([`HalfPairs::js`]).
+/// The half pairs `(i, j)`, `j > i`, of the scene's reference pairs, with their blocks and colours. Their
+/// upper particles are kept as plain indices (the tail of each sorted row of the scene's CSR, which stores
+/// them as 16-bit offsets): the neighbour loops walk them as a slice of u32, which the loops' code needs to
+/// stay as fast as it was (decoding the offsets in the loops cost 14% on bar-45k, measured). 4 B a half
+/// pair: 52 MB at 366k.
 pub(super) struct HalfPairs {
     /// CSR over particles into the half pairs.
     offsets: Vec<u32>,
-    /// Per particle: the index in the scene's CSR of its first neighbour above it.
-    first: Vec<u32>,
+    /// The upper particle `j` of each half pair, by particle (`offsets`) and ascending.
+    upper: Vec<u32>,
     /// Per block: its particles and the hull of the indices it writes (`start..reach`; the write set
     /// itself, which colours are built from, is a union of intervals inside it).
     blocks: Vec<(Range<usize>, usize)>,
@@ -45,14 +46,14 @@ impl HalfPairs {
     pub(super) fn build(scene: &Scene) -> Self {
         let pairs = &scene.pairs;
         let n = scene.len();
-        let (mut offsets, mut first) = (Vec::with_capacity(n + 1), Vec::with_capacity(n));
+        let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0u32);
+        let mut upper = Vec::with_capacity(pairs.len() / 2);
         for i in 0..n {
-            let r = pairs.range(i);
-            let below = pairs.js(i, r.clone()).take_while(|&nb| nb <= i).count();
-            first.push((r.start + below) as u32);
-            offsets.push(offsets[i] + (r.len() - below) as u32);
+            upper.extend(pairs.row(i).map(|(_, j)| j).filter(|&j| j > i).map(|j| j as u32));
+            offsets.push(upper.len() as u32);
         }
+        let mut h = HalfPairs { offsets, upper, blocks: Vec::new(), colours: Vec::new() };
         // Blocks start afresh at every body, so that a body of a batched scene (`Scene::batch`) gets the
         // blocks, hence colours and summation order, of its own single scene: bit-identical to its single run.
         let mut blocks = Vec::new();
@@ -61,7 +62,7 @@ impl HalfPairs {
         for body in &scene.bodies {
             for start in body.range.clone().step_by(BLOCK) {
                 let r = start..(start + BLOCK).min(body.range.end);
-                let set = write_set(pairs, &first, r.clone());
+                let set = h.write_set(r.clone());
                 blocks.push((r, set.last().map_or(start, |w| w.end)));
                 writes.push(set);
             }
@@ -79,7 +80,8 @@ impl HalfPairs {
             colours[c].push(b as u32);
             colour_writes[c] = union(&colour_writes[c], set);
         }
-        HalfPairs { offsets, first, blocks, colours }
+        (h.blocks, h.colours) = (blocks, colours);
+        h
     }
 
     /// Number of colours (barriers per neighbour loop).
@@ -107,20 +109,36 @@ impl HalfPairs {
         out
     }
 
-    /// The upper particles of the half pairs of `i` (of `range(i)`, in order): the tail of its row in `pairs`,
-    /// the scene's CSR these half pairs were built from.
+    /// The upper particles of the half pairs of `i` (of `range(i)`, in order).
     #[inline(always)]
-    pub(super) fn js<'a>(&self, pairs: &'a Pairs, i: usize) -> Js<'a> {
-        tail(pairs, &self.first, i)
+    pub(super) fn js(&self, i: usize) -> &[u32] {
+        &self.upper[self.range(i)]
     }
 
     /// Clears in `activity` the end of the scene's pair `(i, j)`, removed by the fracture pass.
-    pub(super) fn remove(&self, pairs: &Pairs, activity: &mut [u8], i: usize, j: usize) {
+    pub(super) fn remove(&self, activity: &mut [u8], i: usize, j: usize) {
         let (lo, hi, bit) = if i < j { (i, j, TO_I) } else { (j, i, TO_J) };
         let r = self.range(lo);
-        if let Some(k) = pairs.find(lo, hi) {
-            activity[r.start + k - self.first[lo] as usize] &= !bit;
+        if let Ok(h) = self.js(lo).binary_search(&(hi as u32)) {
+            activity[r.start + h] &= !bit;
         }
+    }
+
+    /// The indices the block `r` writes: its particles and the upper ends of their half pairs, as sorted
+    /// disjoint intervals.
+    fn write_set(&self, r: Range<usize>) -> Vec<Range<usize>> {
+        let mut js: Vec<usize> = r.clone().flat_map(|i| self.js(i).iter().map(|&j| j as usize)).collect();
+        js.extend(r.start..r.end);
+        js.sort_unstable();
+        js.dedup();
+        let mut out: Vec<Range<usize>> = Vec::new();
+        for j in js {
+            match out.last_mut() {
+                Some(last) if last.end == j => last.end = j + 1,
+                _ => out.push(j..j + 1),
+            }
+        }
+        out
     }
 
     /// The half pairs of particle `i` (indices into the activity and the cached kernels).
@@ -147,29 +165,6 @@ impl HalfPairs {
             });
         }
     }
-}
-
-/// The neighbours of `i` above it: the tail of its sorted row in `pairs`, from `first[i]` on.
-#[inline(always)]
-fn tail<'a>(pairs: &'a Pairs, first: &[u32], i: usize) -> Js<'a> {
-    pairs.js(i, first[i] as usize..pairs.offsets[i + 1] as usize)
-}
-
-/// The indices the block `r` writes: its particles and the upper ends of their half pairs (each row's tail
-/// from `first[i]`), as sorted disjoint intervals.
-fn write_set(pairs: &Pairs, first: &[u32], r: Range<usize>) -> Vec<Range<usize>> {
-    let mut js: Vec<usize> = r.clone().flat_map(|i| tail(pairs, first, i)).collect();
-    js.extend(r.start..r.end);
-    js.sort_unstable();
-    js.dedup();
-    let mut out: Vec<Range<usize>> = Vec::new();
-    for j in js {
-        match out.last_mut() {
-            Some(last) if last.end == j => last.end = j + 1,
-            _ => out.push(j..j + 1),
-        }
-    }
-    out
 }
 
 /// Whether two sorted lists of disjoint intervals share an index.
@@ -239,7 +234,7 @@ impl<A> Scatter<'_, A> {
 
 #[cfg(test)]
 mod tests {
-    use super::{meet, union, write_set, HalfPairs};
+    use super::{meet, union, HalfPairs};
 
     /// No two blocks of one colour write a common index, checked on the exact write sets of the scene in
     /// the cpu engine's order.
@@ -252,7 +247,7 @@ mod tests {
         for (c, colour) in h.colours.iter().enumerate() {
             let mut used = Vec::new();
             for &b in colour {
-                let set = write_set(&scene.pairs, &h.first, h.blocks[b as usize].0.clone());
+                let set = h.write_set(h.blocks[b as usize].0.clone());
                 assert!(!meet(&used, &set), "{case}: block {b} of colour {c} writes an index another block of it writes");
                 used = union(&used, &set);
             }
