@@ -30,7 +30,7 @@ fn utc_stamp() -> String {
 /// arrays of a few MB come from the heap and their pages stay with the process when freed: the host copies
 /// of a state (~270 B a particle, a dozen arrays of 3-26 MB at 366k) then stack up in the resident set.
 /// A fixed threshold of 1 MiB keeps every such array in its own mapping, returned to the OS when freed
-/// (bar-366k on lavapipe, `--steps 3`: peak 593 -> 573 MB).
+/// (bar-366k on lavapipe, `--steps 3`: peak 610 -> 583 MB).
 fn fix_malloc_threshold() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only sets an allocator parameter; called before any thread is started.

@@ -5,9 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
-use crate::bench::hardware::memtrace;
 use crate::analysis::divergence::{check_energy, check_state, Divergence};
 use crate::analysis::{necks, ring_means, series_row, EnergyLedger, SeriesRow};
+use crate::bench::hardware::memtrace;
 use crate::config::Config;
 use crate::engine::{Engine, EngineKind, State};
 use crate::loading::BodyMeans;
@@ -373,8 +373,9 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
 }
 
 /// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
-/// engine's failure counter is cheap to read), the active pairs are searched for a section crossed by none
-/// (SPEC §11). Stops looking once the first cut is found, but goes on logging the checks with failures.
+/// engine's failure counter is cheap to read), the graph of active pairs is checked for a cut through the
+/// body (SPEC §11; `analysis::fracture::first_cut`). Stops looking once the first cut is found, but goes on
+/// logging the checks with failures.
 #[derive(Serialize, Deserialize)]
 struct FractureWatch {
     check: u64,

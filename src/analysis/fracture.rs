@@ -66,8 +66,7 @@ fn crossings(scene: &Scene, active: &[u32]) -> Vec<(f64, i64)> {
         }
     };
     for i in 0..scene.len() {
-        for k in scene.pairs.range(i) {
-            let j = scene.pairs.neighbour(i, k);
+        for (k, j) in scene.pairs.row(i) {
             if j < i || !is_active(active, k) {
                 continue; // each pair once, from its lower index
             }
@@ -120,12 +119,11 @@ pub fn cut_through(scene: &Scene, active: &[u32]) -> bool {
             let angle = |i: usize| scene.x0[i][1].atan2(scene.x0[i][0]);
             let mut g = Lifted::new(n);
             for i in 0..n {
-                for k in scene.pairs.range(i) {
-                    let j = scene.pairs.neighbour(i, k) as u32;
-                    if (j as usize) > i && is_active(active, k) {
-                        let d = angle(j as usize) - angle(i);
+                for (k, j) in scene.pairs.row(i) {
+                    if j > i && is_active(active, k) {
+                        let d = angle(j) - angle(i);
                         let w = if d > std::f64::consts::PI { -1 } else if d < -std::f64::consts::PI { 1 } else { 0 };
-                        if g.join(i as u32, j, w) {
+                        if g.join(i as u32, j as u32, w) {
                             return false;
                         }
                     }
@@ -188,10 +186,9 @@ impl Lifted {
 fn pieces(scene: &Scene, active: &[u32]) -> Lifted {
     let mut g = Lifted::new(scene.len());
     for i in 0..scene.len() {
-        for k in scene.pairs.range(i) {
-            let j = scene.pairs.neighbour(i, k) as u32;
-            if (j as usize) > i && is_active(active, k) {
-                g.join(i as u32, j, 0);
+        for (k, j) in scene.pairs.row(i) {
+            if j > i && is_active(active, k) {
+                g.join(i as u32, j as u32, 0);
             }
         }
     }

@@ -16,11 +16,10 @@ pub fn pair_deviation(scene: &Scene, st: &State) -> Vec<f64> {
         .map(|i| {
             let fi = Matrix3::from_row_slice(&st.f[i]);
             let (mut sum, mut count) = (0.0, 0usize);
-            for k in scene.pairs.range(i) {
+            for (k, j) in scene.pairs.row(i) {
                 if !st.pair_active(k) {
                     continue;
                 }
-                let j = scene.pairs.neighbour(i, k);
                 let dx0 = v(&scene.x0[j]) - v(&scene.x0[i]);
                 let dx = dx0 + v(&st.u[j]) - v(&st.u[i]);
                 let fbar = (fi + Matrix3::from_row_slice(&st.f[j])) * 0.5;

@@ -177,7 +177,7 @@ impl Recorder {
         let frame = Frame::new(scene, st);
         if self.clock.due(st.time) {
             self.last_good = None;
-            self.write(frame)?;
+            self.write(&frame)?;
         } else {
             self.last_good = Some(frame);
         }
@@ -193,18 +193,18 @@ impl Recorder {
     /// finished and renamed into place.
     pub fn finish(mut self) -> io::Result<()> {
         if let Some(frame) = self.last_good.take() {
-            self.write(frame)?;
+            self.write(&frame)?;
         }
         self.mcap.finish()
     }
 
-    fn write(&mut self, frame: Frame) -> io::Result<()> {
+    fn write(&mut self, frame: &Frame) -> io::Result<()> {
         let name = format!("{:06}.vtu", self.frames.len());
-        vtk::write_vtu(&self.dir.join("frames"), &name, &frame)?;
+        vtk::write_vtu(&self.dir.join("frames"), &name, frame)?;
         self.frames.push((frame.time, name));
         vtk::write_pvd(&self.dir, &self.frames)?;
-        self.clock = Clock::after(self.clock.every, frame.time);
         self.mcap.frame(frame)?;
+        self.clock = Clock::after(self.clock.every, frame.time);
         Ok(())
     }
 }

@@ -136,12 +136,12 @@ impl McapRecording {
     }
 
     /// A frame as a point cloud; then the file is flushed.
-    pub fn frame(&mut self, frame: Frame) -> io::Result<()> {
+    pub fn frame(&mut self, frame: &Frame) -> io::Result<()> {
         self.write(0, log_time(frame.time), frame.message())?;
-        drop(frame);
         self.flush()
     }
 
+    /// Ends the current chunk and flushes the file.
     pub fn flush(&mut self) -> io::Result<()> {
         self.writer.flush().map_err(mcap_err)
     }
@@ -156,7 +156,6 @@ impl McapRecording {
     }
 }
 
-/// The JSON Schema of a series row: an object with every column as a number (null for NaN).
 /// The start of the foxglove.PointCloud message of a frame at simulated time `t` [s] whose points take
 /// `bytes` (of [`POINT_LEN`] little-endian f32 each), with room for them: the message's fields 1-5 and the
 /// key and length of field 6 (`data`), so that the points, appended, end the message. This is prost's own
@@ -189,6 +188,7 @@ pub fn cloud_head(t: f64, bytes: usize) -> Vec<u8> {
     head
 }
 
+/// The JSON Schema of a series row: an object with every column as a number (null for NaN).
 fn series_schema(header: &[&str]) -> String {
     let properties: serde_json::Map<String, serde_json::Value> =
         header.iter().map(|h| (h.to_string(), serde_json::json!({ "type": ["number", "null"] }))).collect();

@@ -149,8 +149,7 @@ impl CpuEngine {
         let sc = &self.scene;
         let h = sc.numerics.h;
         let mut sums = KernelSums::new(sc.volume[i], h);
-        for k in sc.pairs.range(i).filter(|&k| self.active[k >> 5] >> (k & 31) & 1 == 1) {
-            let j = sc.pairs.neighbour(i, k);
+        for (_, j) in sc.pairs.row(i).filter(|&(k, _)| self.active[k >> 5] >> (k & 31) & 1 == 1) {
             sums.add(v3(&sc.x0[i]) - v3(&sc.x0[j]), sc.volume[j], h);
         }
         correction(&sums, sc.numerics.kernel_mode)
