@@ -362,30 +362,34 @@ fn bar_5k_breaks_alike_on_both_engines() {
     assert!((c.failed_particles as f64 - g.failed_particles as f64).abs() <= 0.02 * c.failed_particles as f64);
 }
 
-/// The device's neighbour list packed (16-bit offsets `j - i`, what the shipped scenes get) and plain (u32
-/// indices, for scenes whose offsets do not fit) drive every pair loop (kernel, deformation, force, XSPH,
-/// fracture, renormalisation) to the same f32 arithmetic: 100 steps of the failing bar of
-/// `steps_with_failures_match` give bit-identical states.
+/// The device's neighbour list shared (the host's shared rows, what the bars get), packed (16-bit offsets
+/// `j - i`, what the rings get) and plain (u32 indices, for scenes whose offsets do not fit) drive every
+/// pair loop (kernel, deformation, force, XSPH, fracture, renormalisation) to the same f32 arithmetic: 100
+/// steps of the failing bar of `steps_with_failures_match` give bit-identical states.
 #[test]
-fn packed_and_plain_neighbour_lists_agree_bit_for_bit() {
+fn shared_packed_and_plain_neighbour_lists_agree_bit_for_bit() {
     use ringsph::engine::gpu::NeighbourList;
     let scene = Arc::new(common::small_bar(3.0, &["model=model6", "numerics.preset=stabilised"]));
-    assert_eq!(NeighbourList::of(&scene.pairs), NeighbourList::Packed);
-    let Some(mut packed) = gpu_engine(&scene) else { return };
-    let mut plain = GpuEngine::with_neighbours(scene.clone(), NeighbourList::Plain).expect("plain neighbour list");
+    assert_eq!(NeighbourList::of(&scene.pairs), NeighbourList::Shared, "a bar's lattice rows are shared");
+    let Some(mut shared) = gpu_engine(&scene) else { return };
     let st = failing_bar_state(&scene);
-    packed.load(&st);
-    plain.load(&st);
-    packed.advance(100).unwrap();
-    plain.advance(100).unwrap();
-    let (a, b) = (packed.snapshot(), plain.snapshot());
+    shared.load(&st);
+    shared.advance(100).unwrap();
+    let a = shared.snapshot();
+    drop(shared);
     let failed = a.failed.iter().filter(|&&f| f).count();
     println!("{} particles, {failed} failed, {} of {} pairs active after 100 steps", scene.len(), active_count(&a), scene.pairs.len());
     assert!(failed > 5, "the test should fail several particles, failed {failed}");
-    assert_eq!(a.failed, b.failed);
-    assert_eq!(a.active, b.active);
-    for (name, x, y) in [("u", &a.u, &b.u), ("v", &a.v, &b.v), ("acc", &a.acc, &b.acc)] {
-        assert!(x == y, "{name} differs: {:.3e}", rel_diff(x, y));
+    for layout in [NeighbourList::Packed, NeighbourList::Plain] {
+        let mut other = GpuEngine::with_neighbours(scene.clone(), layout).expect("the layout fits");
+        other.load(&st);
+        other.advance(100).unwrap();
+        let b = other.snapshot();
+        assert_eq!(a.failed, b.failed, "{layout:?}");
+        assert_eq!(a.active, b.active, "{layout:?}");
+        for (name, x, y) in [("u", &a.u, &b.u), ("v", &a.v, &b.v), ("acc", &a.acc, &b.acc)] {
+            assert!(x == y, "{layout:?}: {name} differs: {:.3e}", rel_diff(x, y));
+        }
+        assert!(a.f == b.f && a.s == b.s && a.d == b.d && a.ep == b.ep, "{layout:?}: F, s, D or ep differ");
     }
-    assert!(a.f == b.f && a.s == b.s && a.d == b.d && a.ep == b.ep, "F, s, D or ep differ");
 }

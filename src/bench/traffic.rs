@@ -29,10 +29,12 @@ const PASSES: [(&str, f64, f64, bool); 5] = [
     ("position", 16.0 * 4.0 + 8.0 + 32.0, 24.0 + 72.0 + 16.0 + 48.0, true),
 ];
 
-/// Bytes streamed per pair visit besides the neighbour index (`NeighbourList::bytes_per_pair` on both
-/// engines: the cpu engine reads the scene's `Pairs`, in the same 16-bit offsets where they fit): the
-/// active bit.
+/// Bytes streamed per pair visit besides the neighbour index (`NeighbourList::bytes_per_pair` on the gpu
+/// engine; [`CPU_INDEX`] on the cpu engine): the active bit.
 const ACTIVE_BIT: f64 = 0.125;
+/// The cpu engine's neighbour index a pair visit: its half pairs keep the upper particle in 4 bytes, one
+/// half pair for the two visits of a pair.
+const CPU_INDEX: f64 = 2.0;
 /// The cpu engine's cached kernel value and gradient per pair (f64).
 const CPU_PAIR_CACHE: f64 = 32.0;
 
@@ -41,7 +43,7 @@ pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan) -> 
     let runs = |p: &str| plan.run.iter().any(|r| r == p);
     let pairs_per_particle = scene.pairs.len() as f64 / scene.len().max(1) as f64;
     let cached = scene.pairs.len() * CPU_PAIR_CACHE as usize <= crate::engine::cpu::PAIR_CACHE_BYTES;
-    let index = crate::engine::gpu::NeighbourList::of(&scene.pairs).bytes_per_pair();
+    let index = if engine == "cpu" { CPU_INDEX } else { crate::engine::gpu::NeighbourList::of(&scene.pairs).bytes_per_pair(&scene.pairs) };
     let per_pair = if engine == "cpu" && cached { index + ACTIVE_BIT + CPU_PAIR_CACHE } else { index + ACTIVE_BIT };
     PASSES
         .iter()

@@ -202,7 +202,8 @@ impl Scene {
         let n = layout.x0.len();
         let h = set.h_over_dx * dx;
         let body = vec![0u32; n];
-        let pairs = neighbours::build(&layout.x0, &body, 2.0 * h);
+        let mut pairs = neighbours::build(&layout.x0, &body, 2.0 * h);
+        pairs.share_rows(neighbours::SHARE_AT_MOST);
         let d0 = if set.model.random_initial_damage {
             crate::physics::damage::initial_damage(&set.damage, n)
         } else {

@@ -7,20 +7,33 @@ use rayon::prelude::*;
 ///
 /// Each entry is stored as the offset `j - i` in 16 bits wherever every offset of the scene fits (all the
 /// shipped scenes: the largest is 73 in bar-5k, 1,057 in bar-366k, 28,067 in the 8 kV ring at 0.0625 mm),
-/// else as `j` in 32 bits: the 366k bar's 26 M pairs take 52 MB instead of 105. The device's neighbour list
-/// (`gpu::NeighbourList`) uses the same 16-bit offsets.
-#[derive(Clone, Debug, PartialEq)]
+/// else as `j` in 32 bits: the 366k bar's 26 M pairs take 52 MB instead of 105. Where many rows are the
+/// same list of offsets (a lattice: every particle of a bar away from its ends and its defect sees the
+/// neighbours its row of the lattice does), [`Pairs::share_rows`] keeps each distinct row once. The
+/// device's neighbour list (`gpu::NeighbourList`) uses the same 16-bit offsets, shared the same way.
+///
+/// Equality is of the pairs, whatever the storage.
+#[derive(Clone, Debug)]
 pub struct Pairs {
     pub offsets: Vec<u32>,
     store: Store,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 enum Store {
     /// `j - i` of each entry.
     Offsets(Vec<i16>),
     /// `j` of each entry.
     Plain(Vec<u32>),
+    /// `j - i` of the entries of row `i` at `table[at[i]..]`, rows that are the same list of offsets stored
+    /// once.
+    Shared { table: Vec<i16>, at: Vec<u32> },
+}
+
+impl PartialEq for Pairs {
+    fn eq(&self, other: &Pairs) -> bool {
+        self.offsets == other.offsets && (0..self.particles()).all(|i| self.js(i, self.range(i)).eq(other.js(i, other.range(i))))
+    }
 }
 
 impl Default for Pairs {
@@ -32,6 +45,7 @@ impl Default for Pairs {
 /// The neighbours `j` of one particle at a run of its CSR entries, in order ([`Pairs::js`]).
 #[derive(Clone)]
 pub enum Js<'a> {
+    /// The offsets `j - i` of particle `i`'s entries (the offsets and shared stores).
     Offsets { i: isize, it: std::slice::Iter<'a, i16> },
     Plain(std::slice::Iter<'a, u32>),
 }
@@ -80,26 +94,40 @@ impl Pairs {
     pub fn push_row(&mut self, js: &[u32]) {
         let i = self.offsets.len() as i64 - 1;
         let fits = js.iter().all(|&j| i16::try_from(j as i64 - i).is_ok());
+        if let Store::Shared { .. } = self.store {
+            self.store = Store::Offsets(self.offset_entries().expect("shared rows are offsets"));
+        }
         if !fits && matches!(self.store, Store::Offsets(_)) {
             self.store = Store::Plain(self.plain_entries());
         }
+        let len = self.len();
         match &mut self.store {
             Store::Offsets(o) => o.extend(js.iter().map(|&j| (j as i64 - i) as i16)),
             Store::Plain(p) => p.extend_from_slice(js),
+            Store::Shared { .. } => unreachable!("unshared above"),
         }
-        self.offsets.push(self.len() as u32);
+        self.offsets.push((len + js.len()) as u32);
     }
 
     /// Every entry's `j` (u32), whatever the storage.
     fn plain_entries(&self) -> Vec<u32> {
-        (0..self.offsets.len() - 1).flat_map(|i| self.js(i, self.range(i)).map(|j| j as u32)).collect()
+        (0..self.particles()).flat_map(|i| self.js(i, self.range(i)).map(|j| j as u32)).collect()
     }
 
-    pub fn len(&self) -> usize {
+    /// Every entry's `j - i` where they are offsets (stored or shared).
+    fn offset_entries(&self) -> Option<Vec<i16>> {
         match &self.store {
-            Store::Offsets(o) => o.len(),
-            Store::Plain(p) => p.len(),
+            Store::Offsets(o) => Some(o.clone()),
+            Store::Plain(_) => None,
+            Store::Shared { table, at } => {
+                Some((0..self.particles()).flat_map(|i| &table[at[i] as usize..][..self.range(i).len()]).copied().collect())
+            }
         }
+    }
+
+    /// Number of pairs (CSR entries).
+    pub fn len(&self) -> usize {
+        *self.offsets.last().expect("offsets start with 0") as usize
     }
 
     pub fn is_empty(&self) -> bool {
@@ -121,6 +149,10 @@ impl Pairs {
         match &self.store {
             Store::Offsets(o) => Js::Offsets { i: i as isize, it: o[ks].iter() },
             Store::Plain(p) => Js::Plain(p[ks].iter()),
+            Store::Shared { table, at } => {
+                let s = at[i] as usize + ks.start - self.offsets[i] as usize;
+                Js::Offsets { i: i as isize, it: table[s..s + ks.len()].iter() }
+            }
         }
     }
 
@@ -137,6 +169,7 @@ impl Pairs {
         match &self.store {
             Store::Offsets(o) => (i as isize + o[k] as isize) as usize,
             Store::Plain(p) => p[k] as usize,
+            Store::Shared { table, at } => (i as isize + table[at[i] as usize + k - self.offsets[i] as usize] as isize) as usize,
         }
     }
 
@@ -148,35 +181,83 @@ impl Pairs {
     /// The index of pair `(i, j)` in the CSR arrays, if `j` is a reference neighbour of `i`.
     pub fn find(&self, i: usize, j: usize) -> Option<usize> {
         let r = self.range(i);
+        let d = i16::try_from(j as i64 - i as i64).ok();
         let at = match &self.store {
-            Store::Offsets(o) => i16::try_from(j as i64 - i as i64).ok().and_then(|d| o[r.clone()].binary_search(&d).ok()),
+            Store::Offsets(o) => d.and_then(|d| o[r.clone()].binary_search(&d).ok()),
             Store::Plain(p) => p[r.clone()].binary_search(&(j as u32)).ok(),
+            Store::Shared { table, at } => d.and_then(|d| table[at[i] as usize..][..r.len()].binary_search(&d).ok()),
         };
         at.map(|k| r.start + k)
     }
 
-    /// The entries as 16-bit offsets `j - i`, where they are stored so.
-    pub fn offsets16(&self) -> Option<&[i16]> {
+    /// Whether every entry is a 16-bit offset `j - i` (stored or shared).
+    pub fn fits16(&self) -> bool {
+        !matches!(self.store, Store::Plain(_))
+    }
+
+    /// The entries as 16-bit offsets `j - i` (a copy where rows are shared), where every one fits.
+    pub fn offsets16(&self) -> Option<std::borrow::Cow<'_, [i16]>> {
         match &self.store {
-            Store::Offsets(o) => Some(o),
+            Store::Offsets(o) => Some(std::borrow::Cow::Borrowed(o)),
             Store::Plain(_) => None,
+            Store::Shared { .. } => self.offset_entries().map(std::borrow::Cow::Owned),
         }
+    }
+
+    /// The shared rows, where [`Pairs::share_rows`] kept them: the distinct rows' offsets `table`, and where
+    /// each particle's row starts in it, `at` (row `i` is `table[at[i]..at[i] + range(i).len()]`).
+    pub fn shared(&self) -> Option<(&[i16], &[u32])> {
+        match &self.store {
+            Store::Shared { table, at } => Some((table, at)),
+            _ => None,
+        }
+    }
+
+    /// Keeps each distinct row of offsets once, where that takes at most the fraction `at_most` of the bytes
+    /// they take unshared (2 an entry; shared, 2 an entry of the table and 4 a row). A lattice gains most:
+    /// the scenes share with `at_most` = 0.5 ([`SHARE_AT_MOST`]). The pairs and their CSR indices are
+    /// unchanged.
+    pub fn share_rows(&mut self, at_most: f64) {
+        let Store::Offsets(o) = &self.store else { return };
+        let n = self.particles();
+        let budget = (at_most * o.len() as f64).min(usize::MAX as f64) as usize;
+        let mut seen: std::collections::HashMap<&[i16], u32> = std::collections::HashMap::new();
+        let (mut table, mut at) = (Vec::new(), Vec::with_capacity(n));
+        for i in 0..n {
+            let row = &o[self.range(i)];
+            let start = *seen.entry(row).or_insert_with(|| {
+                table.extend_from_slice(row);
+                (table.len() - row.len()) as u32
+            });
+            at.push(start);
+            if table.len() + 2 * n > budget {
+                return;
+            }
+        }
+        drop(seen);
+        table.shrink_to_fit();
+        self.store = Store::Shared { table, at };
     }
 
     /// The entries as `j` in 32 bits (a copy where they are stored as offsets).
     pub fn plain(&self) -> std::borrow::Cow<'_, [u32]> {
         match &self.store {
-            Store::Offsets(_) => std::borrow::Cow::Owned(self.plain_entries()),
             Store::Plain(p) => std::borrow::Cow::Borrowed(p),
+            _ => std::borrow::Cow::Owned(self.plain_entries()),
         }
     }
 
-    /// `self` followed by `other`, whose particle indices are shifted by `self.particles()`.
+    /// `self` followed by `other`, whose particle indices are shifted by `self.particles()`. Rows are shared
+    /// again where either side's were.
     pub fn append(&mut self, other: &Pairs) {
         let (shift, base) = (self.particles(), self.len() as u32);
-        match (&mut self.store, &other.store) {
+        let share = self.shared().is_some() || other.shared().is_some();
+        match (self.offset_entries(), other.offsets16()) {
             // An offset j - i is the same after both ends are shifted.
-            (Store::Offsets(a), Store::Offsets(b)) => a.extend_from_slice(b),
+            (Some(mut a), Some(b)) => {
+                a.extend_from_slice(&b);
+                self.store = Store::Offsets(a);
+            }
             _ => {
                 let mut a = self.plain().into_owned();
                 a.extend(other.plain().iter().map(|&j| j + shift as u32));
@@ -184,8 +265,14 @@ impl Pairs {
             }
         }
         self.offsets.extend(other.offsets[1..].iter().map(|&o| o + base));
+        if share {
+            self.share_rows(SHARE_AT_MOST);
+        }
     }
 }
+
+/// The scenes' [`Pairs::share_rows`] fraction: rows are shared where that at least halves their bytes.
+pub const SHARE_AT_MOST: f64 = 0.5;
 
 /// All pairs closer than `radius` in the reference configuration, within the same body.
 pub fn build(x: &[[f64; 3]], body: &[u32], radius: f64) -> Pairs {
@@ -300,8 +387,12 @@ mod tests {
         far.push(vec![3]);
         let big = Pairs::from_rows(&far);
         assert!(big.offsets16().is_none(), "an offset of 39,997 takes the plain store");
+        let mut shared = small.clone();
+        shared.share_rows(f64::INFINITY);
+        assert!(shared.shared().is_some() && shared.fits16());
+        assert_eq!(shared, small);
         for (i, r) in rows.iter().enumerate() {
-            for p in [&small, &big] {
+            for p in [&small, &big, &shared] {
                 assert_eq!(p.row(i).map(|(_, j)| j as u32).collect::<Vec<_>>(), *r);
                 for (k, j) in p.row(i) {
                     assert_eq!(p.neighbour(i, k), j);
@@ -314,6 +405,8 @@ mod tests {
         assert_eq!(big.find(3, 40_000), Some(6));
         assert_eq!(big.find(40_000, 3), Some(7));
         assert_eq!(&*small.plain(), &[1, 2, 0, 2, 0, 1]);
+        assert_eq!(&*shared.plain(), &[1, 2, 0, 2, 0, 1]);
+        assert_eq!(shared.offsets16(), small.offsets16());
         let mut two = small.clone();
         two.append(&small);
         assert!(two.offsets16().is_some());
@@ -325,5 +418,48 @@ mod tests {
         assert_eq!(mixed.row(4).map(|(_, j)| j).collect::<Vec<_>>(), vec![3, 5]);
         assert_eq!(mixed.row(6).map(|(_, j)| j).collect::<Vec<_>>(), vec![40_003]);
         assert_eq!(mixed.row(3 + far.len() - 1).map(|(_, j)| j).collect::<Vec<_>>(), vec![6]);
+        // A pushed row unshares; appending to shared rows shares again where that pays.
+        let mut pushed = shared.clone();
+        pushed.push_row(&[0]);
+        assert!(pushed.shared().is_none() && pushed.fits16());
+        assert_eq!(pushed.row(3).map(|(_, j)| j).collect::<Vec<_>>(), vec![0]);
+        assert_eq!(pushed.row(2).map(|(_, j)| j).collect::<Vec<_>>(), vec![0, 1]);
+        let mut far_shared = shared.clone();
+        far_shared.append(&big);
+        assert_eq!(far_shared, mixed, "shared then plain is the plain append");
+    }
+
+    /// Rows that are the same offsets are kept once, the CSR indices unchanged, and only where that pays.
+    #[test]
+    fn lattice_rows_are_shared() {
+        let mut x = Vec::new();
+        for i in 0..40 {
+            for j in 0..4 {
+                for k in 0..4 {
+                    x.push([i as f64 * 0.1, j as f64 * 0.1, k as f64 * 0.1]);
+                }
+            }
+        }
+        let body = vec![0u32; x.len()];
+        let full = build(&x, &body, 0.25);
+        let mut p = full.clone();
+        p.share_rows(SHARE_AT_MOST);
+        let (table, at) = p.shared().expect("a lattice's rows repeat");
+        // The end layers (two at each end) and the interior layer, each of 16 positions in its layer.
+        let distinct: std::collections::HashSet<&[i16]> = (0..p.particles()).map(|i| &table[at[i] as usize..][..p.range(i).len()]).collect();
+        assert_eq!(distinct.len(), 5 * 16);
+        assert_eq!(p, full);
+        for i in 0..p.particles() {
+            assert_eq!(p.range(i), full.range(i));
+            for (k, j) in full.row(i) {
+                assert_eq!(p.neighbour(i, k), j);
+                assert_eq!(p.find(i, j), Some(k));
+            }
+        }
+        // Scattered particles: no two rows alike, nothing shared.
+        let scattered: Vec<[f64; 3]> = (0..200).map(|i| [(i as f64 * 0.7).sin(), (i as f64 * 1.3).cos(), (i as f64 * 0.37).sin()]).collect();
+        let mut q = build(&scattered, &vec![0; 200], 0.6);
+        q.share_rows(SHARE_AT_MOST);
+        assert!(q.shared().is_none() && !q.is_empty());
     }
 }

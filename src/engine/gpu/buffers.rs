@@ -69,7 +69,7 @@ pub struct Buffers {
     pub body_state: wgpu::Buffer,
     pub body_load: wgpu::Buffer,
     pub body_forces: wgpu::Buffer,
-    /// How `nbr` stores the neighbours (the shaders' `NBR_PACKED`).
+    /// How `nbr` stores the neighbours (the shaders' `NBR_LAYOUT`).
     pub neighbours: NeighbourList,
     /// Whether `f_off` holds every particle's `F_off` (the shaders' `HAS_F_OFF`): where the scene keeps `F`
     /// continuous (`numerics.renormalisation = "continuous"`, the only writer), or a loaded state brings a
@@ -89,40 +89,66 @@ pub enum NeighbourList {
     /// (the shipped scenes' particle order keeps neighbours close: at most 73 apart in bar-5k, 1,057 in
     /// bar-366k, 28,067 in the 8 kV ring at 0.0625 mm).
     Packed,
+    /// The host's shared rows ([`Pairs::shared`]): word `i` of the first N is where row `i`'s 16-bit offsets
+    /// start, counted in half words of `nbr` and less `offsets[i]` (modulo 2^32), so that pair `k` of row `i`
+    /// is half word `nbr[i] + k`; the distinct rows' offsets follow, two a word as in `Packed`. Taken where
+    /// the host shares rows (the bars: 4 bytes a particle and a few kB of table).
+    Shared,
 }
 
 impl NeighbourList {
-    /// Packed where every `j - i` of `pairs` fits in 16 bits (where the host stores them so).
+    /// The layout of the host's pairs: shared where the host shares rows, else packed where every
+    /// `j - i` fits in 16 bits, else plain.
     pub fn of(pairs: &Pairs) -> NeighbourList {
-        if Self::fits(pairs) {
+        if pairs.shared().is_some() {
+            NeighbourList::Shared
+        } else if pairs.fits16() {
             NeighbourList::Packed
         } else {
             NeighbourList::Plain
         }
     }
 
-    /// Whether every `j - i` of `pairs` fits in 16 bits.
-    pub fn fits(pairs: &Pairs) -> bool {
-        pairs.offsets16().is_some()
-    }
-
-    pub fn is_packed(self) -> bool {
-        self == NeighbourList::Packed
-    }
-
-    /// Bytes of `nbr` for `npairs` pairs.
-    pub fn bytes(self, npairs: u64) -> u64 {
+    /// Whether `pairs` can be laid out so.
+    pub fn fits(self, pairs: &Pairs) -> bool {
         match self {
-            NeighbourList::Plain => npairs * 4,
-            NeighbourList::Packed => npairs.div_ceil(2) * 4,
+            NeighbourList::Plain => true,
+            NeighbourList::Packed => pairs.fits16(),
+            NeighbourList::Shared => pairs.shared().is_some(),
         }
     }
 
-    /// Bytes a pair (for the traffic estimate).
-    pub fn bytes_per_pair(self) -> f64 {
+    /// The shaders' `NBR_LAYOUT`.
+    pub fn code(self) -> u32 {
+        match self {
+            NeighbourList::Plain => 0,
+            NeighbourList::Packed => 1,
+            NeighbourList::Shared => 2,
+        }
+    }
+
+    /// Bytes of `nbr` for `pairs`.
+    pub fn bytes(self, pairs: &Pairs) -> u64 {
+        let npairs = pairs.len() as u64;
+        match self {
+            NeighbourList::Plain => npairs * 4,
+            NeighbourList::Packed => npairs.div_ceil(2) * 4,
+            NeighbourList::Shared => Self::shared_words(pairs) as u64 * 4,
+        }
+    }
+
+    /// Words of a shared `nbr`: one a particle, then the table two offsets a word.
+    fn shared_words(pairs: &Pairs) -> usize {
+        pairs.particles() + pairs.shared().map_or(0, |(table, _)| table.len().div_ceil(2))
+    }
+
+    /// Bytes of `nbr` read a pair visit (for the traffic estimate): a shared table is read from cache,
+    /// so only the word a particle counts, spread over its pairs.
+    pub fn bytes_per_pair(self, pairs: &Pairs) -> f64 {
         match self {
             NeighbourList::Plain => 4.0,
             NeighbourList::Packed => 2.0,
+            NeighbourList::Shared => 4.0 * pairs.particles() as f64 / pairs.len().max(1) as f64,
         }
     }
 }
@@ -151,7 +177,7 @@ impl Buffers {
         let n = scene.len() as u64;
         let npairs = scene.pairs.len() as u64;
         let max_binding = gpu.limits.max_storage_buffer_binding_size;
-        let largest = [("nbr", neighbours.bytes(npairs)), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
+        let largest = [("nbr", neighbours.bytes(&scene.pairs)), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
         for (name, bytes) in largest {
             if bytes > max_binding {
                 return Err(format!(
@@ -220,7 +246,7 @@ impl Buffers {
             qmat: vec4s("qmat", MAT_ROWS as u64),
             flags: storage(d, "flags", n * 4),
             offsets: storage(d, "offsets", (n + 1) * 4),
-            nbr: storage(d, "nbr", neighbours.bytes(npairs)),
+            nbr: storage(d, "nbr", neighbours.bytes(&scene.pairs)),
             active: storage(d, "active", npairs.div_ceil(32) * 4),
             pos0_lo: vec4s("pos0_lo", 1),
             remove_bits: storage(d, "remove_bits", npairs.div_ceil(32) * 4),
@@ -268,7 +294,12 @@ impl Buffers {
             NeighbourList::Plain => up.bytes(&b.nbr, 0, bytemuck::cast_slice(&scene.pairs.plain())),
             NeighbourList::Packed => {
                 let o = scene.pairs.offsets16().expect("a packed list is built from 16-bit offsets");
-                up.items(&b.nbr, npairs.div_ceil(2) as usize, |w| packed_word(o, w));
+                up.items(&b.nbr, npairs.div_ceil(2) as usize, |w| packed_word(&o, w));
+            }
+            NeighbourList::Shared => {
+                let (table, at) = scene.pairs.shared().expect("a shared list is built from shared rows");
+                let words = NeighbourList::shared_words(&scene.pairs);
+                up.items(&b.nbr, words, |w| shared_word(table, at, &scene.pairs.offsets, w));
             }
         }
         up.bytes(&b.bodies, 0, bytemuck::cast_slice(&body_table));
@@ -292,6 +323,16 @@ impl Buffers {
 fn packed_word(offsets: &[i16], w: usize) -> u32 {
     let half = |k: usize| offsets.get(k).map_or(0, |&o| o as u16 as u32);
     half(2 * w) | (half(2 * w + 1) << 16)
+}
+
+/// Word `w` of the shared neighbour list (`NeighbourList::Shared`) from the host's shared rows.
+fn shared_word(table: &[i16], at: &[u32], offsets: &[u32], w: usize) -> u32 {
+    let n = at.len();
+    if w < n {
+        (2 * n as u32).wrapping_add(at[w]).wrapping_sub(offsets[w])
+    } else {
+        packed_word(table, w - n)
+    }
 }
 
 fn bbox_centre(x: &[[f64; 3]]) -> [f64; 3] {
@@ -420,11 +461,41 @@ mod tests {
         let p = pairs(&refs);
         assert_eq!(p.len() % 2, 1);
         assert_eq!(NeighbourList::of(&p), NeighbourList::Packed);
-        let words: Vec<u32> = (0..p.len().div_ceil(2)).map(|w| packed_word(p.offsets16().unwrap(), w)).collect();
-        assert_eq!(NeighbourList::Packed.bytes(p.len() as u64), 4 * words.len() as u64);
+        let words: Vec<u32> = (0..p.len().div_ceil(2)).map(|w| packed_word(&p.offsets16().unwrap(), w)).collect();
+        assert_eq!(NeighbourList::Packed.bytes(&p), 4 * words.len() as u64);
         for i in 0..rows.len() {
             for (k, j) in p.row(i) {
                 assert_eq!(unpack(&words, i, k) as usize, j, "pair {k} of row {i}");
+            }
+        }
+    }
+
+    /// `neighbours.wgsl`'s `neighbour(i, k)` on the host with `NBR_LAYOUT` = 2 (u32 arithmetic wraps).
+    fn unshare(words: &[u32], i: usize, k: usize) -> u32 {
+        unpack(words, i, words[i].wrapping_add(k as u32) as usize)
+    }
+
+    /// A lattice's rows shared: each pair's `j` read back from the shared words, with offsets of both signs
+    /// and rows that start before and after the table's half word (so the header's `2N + at - offsets`
+    /// wraps below zero for the later rows).
+    #[test]
+    fn shared_list_round_trips_a_lattice() {
+        // A chain of 5,000 particles, each the neighbour of the three on either side: 6 distinct rows.
+        let n = 5_000u32;
+        let rows: Vec<Vec<u32>> = (0..n).map(|i| (i.saturating_sub(3)..(i + 4).min(n)).filter(|&j| j != i).collect()).collect();
+        let mut p = Pairs::from_rows(&rows);
+        let plain = p.clone();
+        p.share_rows(crate::scene::neighbours::SHARE_AT_MOST);
+        let (table, at) = p.shared().expect("a chain shares its rows");
+        assert_eq!(table.len(), 3 + 4 + 5 + 6 + 5 + 4 + 3, "the first three, the middle and the last three rows");
+        assert_eq!(NeighbourList::of(&p), NeighbourList::Shared);
+        assert_eq!(p, plain, "sharing keeps the pairs");
+        let words: Vec<u32> = (0..NeighbourList::shared_words(&p)).map(|w| shared_word(table, at, &p.offsets, w)).collect();
+        assert_eq!(NeighbourList::Shared.bytes(&p), 4 * words.len() as u64);
+        assert!(words[n as usize - 1] > u32::MAX / 2, "the last row's header wraps: {}", words[n as usize - 1]);
+        for i in 0..n as usize {
+            for (k, j) in plain.row(i) {
+                assert_eq!(unshare(&words, i, k) as usize, j, "pair {k} of row {i}");
             }
         }
     }
@@ -439,6 +510,6 @@ mod tests {
         rows[32_769] = vec![0];
         let refs: Vec<&[u32]> = rows.iter().map(|r| r.as_slice()).collect();
         assert_eq!(NeighbourList::of(&pairs(&refs)), NeighbourList::Plain);
-        assert_eq!(NeighbourList::Plain.bytes(3), 12);
+        assert_eq!(NeighbourList::Plain.bytes(&pairs(&[&[1], &[0, 2], &[]])), 12);
     }
 }

@@ -65,10 +65,15 @@ impl GpuEngine {
     }
 
     /// [`GpuEngine::new`] with the device's neighbour list laid out as `neighbours` says (`new` takes the
-    /// packed list where it fits); `Err` if it is packed and does not fit.
+    /// shared list where the host shares rows, else the packed one where it fits); `Err` if the scene's
+    /// pairs cannot be laid out so.
     pub fn with_neighbours(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
-        if neighbours.is_packed() && !NeighbourList::fits(&scene.pairs) {
-            return Err(format!("scene {}: a neighbour offset j - i does not fit the packed (16-bit) neighbour list", scene.name));
+        if !neighbours.fits(&scene.pairs) {
+            let why = match neighbours {
+                NeighbourList::Shared => "its rows are not shared (Pairs::share_rows)",
+                _ => "a neighbour offset j - i does not fit in 16 bits",
+            };
+            return Err(format!("scene {}: the {neighbours:?} neighbour list does not fit: {why}", scene.name));
         }
         Self::build(scene, neighbours)
     }

@@ -1,10 +1,12 @@
 //! The WGSL sources: `shaders/common.wgsl` prepended to each pass file, and shared fragments appended to
 //! the passes that declare what they use.
 
+use super::NeighbourList;
+
 /// Layouts and pure functions shared by every pass.
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
-/// The passes that loop over pairs: they take `neighbours.wgsl` and its override constant [`NBR_PACKED`].
+/// The passes that loop over pairs: they take `neighbours.wgsl` and its override constant [`NBR_LAYOUT`].
 const PAIR_LOOPS: [&str; 6] = ["kernel.wgsl", "deformation.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"];
 
 /// Fragments appended to some passes: source, the pass files that take it.
@@ -27,19 +29,19 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
 ];
 
 /// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::buffers::NeighbourList).
-pub const NBR_PACKED: &str = "NBR_PACKED";
+pub const NBR_LAYOUT: &str = "NBR_LAYOUT";
 
 /// The override constant of `deformation.wgsl`: whether `f_off` holds `F_off` for every particle
 /// (gpu::buffers::Buffers::f_off_full), else it is a placeholder and `F_off` is zero.
 pub const HAS_F_OFF: &str = "HAS_F_OFF";
 
 /// The override constants of pass `file` (only a shader that declares one may be given it): the layout of
-/// `nbr` (`packed`) and whether `F_off` is stored (`f_off`).
-pub fn overrides(file: &str, packed: bool, f_off: bool) -> Vec<(&'static str, f64)> {
+/// `nbr` (`neighbours`) and whether `F_off` is stored (`f_off`).
+pub fn overrides(file: &str, neighbours: NeighbourList, f_off: bool) -> Vec<(&'static str, f64)> {
     let flag = |b: bool| if b { 1.0 } else { 0.0 };
     let mut out = Vec::new();
     if PAIR_LOOPS.contains(&file) {
-        out.push((NBR_PACKED, flag(packed)));
+        out.push((NBR_LAYOUT, neighbours.code() as f64));
     }
     if file == "deformation.wgsl" {
         out.push((HAS_F_OFF, flag(f_off)));
@@ -101,8 +103,8 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let given = overrides(file, true, true);
-            assert_eq!(source(file).contains(&format!("override {NBR_PACKED}")), given.iter().any(|c| c.0 == NBR_PACKED), "{file}");
+            let given = overrides(file, NeighbourList::Packed, true);
+            assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
         }
     }
