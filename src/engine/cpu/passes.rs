@@ -14,18 +14,21 @@ use super::stabilisation::Stabilisation;
 use super::{body_force, v3, CpuEngine, CHUNK};
 use crate::physics::kinematics::{det_minus_one, GradientSums};
 
-/// What the deformation pass sums into per particle, for `u` (slot 0) and `v` (slot 1): `GradientSums`
-/// (with the `Wt` sums), or, where no particle needs those (`W = false`), `F` and `Fdot` themselves.
+/// What the deformation pass sums into per particle, for `u` (slot 0) and `v` (slot 1): `F` and `Fdot`
+/// themselves (`GradientSums::a`), with the `Wt` sums (`GradientSums::b`) beside them where some particle
+/// needs those (`W = true`).
 trait DeformationSums {
     /// Slot `k`'s `GradientSums::a`, and its `b` where it has one.
     fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>);
 }
 
-impl DeformationSums for [GradientSums; 2] {
+/// A particle's `F` and `Fdot` sums and its `Wt` sums.
+type WithWt<'a> = (&'a mut [Matrix3<f64>; 2], &'a mut [Vector3<f64>; 2]);
+
+impl DeformationSums for WithWt<'_> {
     #[inline(always)]
     fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>) {
-        let s = &mut self[k];
-        (&mut s.a, Some(&mut s.b))
+        (&mut self.0[k], Some(&mut self.1[k]))
     }
 }
 
@@ -129,30 +132,29 @@ impl CpuEngine {
             let off = if f_off.is_empty() { Matrix3::zeros() } else { f_off[i] };
             [Matrix3::identity() + su.gradient(&kernel[i]) + off, sv.gradient(&kernel[i])]
         };
+        // The sums go into F and Fdot themselves, then each particle's are finished in place; the `Wt` sums,
+        // where some particle needs them, into scratch of the pass's own (48 B a particle, and 16 B of
+        // references pairing it with `fd`: 23 MB at 366k), freed at its end. Failed particles keep their F
+        // and Fdot (they have no pairs, but their row adds zeros).
+        let kept: Vec<(usize, [Matrix3<f64>; 2])> = (0..mp.len()).filter(|&i| mp[i].failed).map(|i| (i, self.fd[i])).collect();
+        self.fd.par_iter_mut().with_min_len(CHUNK).for_each(|fd| *fd = [Matrix3::zeros(); 2]);
+        let mut wt = Vec::new();
         if with_w {
-            // Scratch of the pass's own, freed at its end (192 B a particle: 70 MB at 366k).
-            let mut sums = vec![[GradientSums::default(); 2]; u.len()];
-            self.half.run(&mut sums, |acc, block| deformation_block::<true, _>(&topo, u, v, vol, acc, block));
-            self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
-                if !mp[i].failed {
-                    *fd = finish(i, &sums[i][0], &sums[i][1]);
-                }
-            });
+            wt = vec![[Vector3::zeros(); 2]; u.len()];
+            let mut both: Vec<WithWt> = self.fd.iter_mut().zip(wt.iter_mut()).collect();
+            self.half.run(&mut both, |acc, block| deformation_block::<true, _>(&topo, u, v, vol, acc, block));
         } else {
-            // No scratch: the sums go into F and Fdot themselves, then each particle's are finished in
-            // place. Failed particles keep their F and Fdot (they have no pairs, but their row adds zeros).
-            let kept: Vec<(usize, [Matrix3<f64>; 2])> = (0..mp.len()).filter(|&i| mp[i].failed).map(|i| (i, self.fd[i])).collect();
-            self.fd.par_iter_mut().with_min_len(CHUNK).for_each(|fd| *fd = [Matrix3::zeros(); 2]);
             self.half.run(&mut self.fd, |acc, block| deformation_block::<false, _>(&topo, u, v, vol, acc, block));
-            self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
-                if !mp[i].failed {
-                    let [a_u, a_v] = *fd;
-                    *fd = finish(i, &GradientSums { a: a_u, b: Vector3::zeros() }, &GradientSums { a: a_v, b: Vector3::zeros() });
-                }
-            });
-            for (i, fd) in kept {
-                self.fd[i] = fd;
+        }
+        self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
+            if !mp[i].failed {
+                let [a_u, a_v] = *fd;
+                let [b_u, b_v] = wt.get(i).copied().unwrap_or([Vector3::zeros(); 2]);
+                *fd = finish(i, &GradientSums { a: a_u, b: b_u }, &GradientSums { a: a_v, b: b_v });
             }
+        });
+        for (i, fd) in kept {
+            self.fd[i] = fd;
         }
     }
 
