@@ -33,17 +33,68 @@ pub fn hidden_behind(xi: Vector3<f64>, xf: Vector3<f64>, xj: Vector3<f64>, c: f6
 /// the rounding of reference positions).
 pub const CONE_TOLERANCE: f64 = 1e-9;
 
-/// The CSR indices of every pair removed when the particles `failed` fail together, decided from the
-/// activity before the removal (`active(k)`), so the result does not depend on the order of the failures.
-/// Each removed pair appears in both directions. Sorted, without duplicates. `cone`: the cone's diameter at
-/// the failed particle [m] (`Numerics::cone_diameter`).
-pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], cone: f64) -> Vec<usize> {
+/// A set of CSR pair indices, one bit a pair (the 366k bar's 26 M pairs: 3.3 MB, whatever the number
+/// removed; a list of them, with the duplicates a removal finds, had taken over 100 MB when most of the bar
+/// failed at once).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairSet {
+    bits: Vec<u32>,
+}
+
+impl PairSet {
+    /// No pairs, of `pairs` in all.
+    pub fn new(pairs: usize) -> PairSet {
+        PairSet { bits: vec![0; pairs.div_ceil(32)] }
+    }
+
+    pub fn insert(&mut self, k: usize) {
+        self.bits[k >> 5] |= 1 << (k & 31);
+    }
+
+    pub fn contains(&self, k: usize) -> bool {
+        self.bits[k >> 5] >> (k & 31) & 1 == 1
+    }
+
+    /// The pairs in the set, ascending.
+    pub fn iter(&self) -> impl Iterator<Item = usize> + '_ {
+        self.bits.iter().enumerate().flat_map(|(w, &bits)| {
+            let mut rest = bits;
+            std::iter::from_fn(move || {
+                (rest != 0).then(|| {
+                    let b = rest.trailing_zeros() as usize;
+                    rest &= rest - 1;
+                    (w << 5) + b
+                })
+            })
+        })
+    }
+
+    /// Number of pairs in the set.
+    pub fn len(&self) -> usize {
+        self.bits.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.bits.iter().all(|&w| w == 0)
+    }
+
+    /// One bit a pair, pair `k` in bit `k % 32` of word `k / 32` (as `State::active`).
+    pub fn words(&self) -> &[u32] {
+        &self.bits
+    }
+}
+
+/// Every pair removed when the particles `failed` fail together, decided from the activity before the
+/// removal (`active(k)`), so the result does not depend on the order of the failures. Each removed pair is
+/// in the set in both directions. `cone`: the cone's diameter at the failed particle [m]
+/// (`Numerics::cone_diameter`).
+pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) -> bool, failed: &[u32], cone: f64) -> PairSet {
     let v = |i: usize| Vector3::new(x0[i][0], x0[i][1], x0[i][2]);
-    let mut out = Vec::new();
+    let mut out = PairSet::new(pairs.len());
     let mut remove = |i: usize, kij: usize, j: usize| {
-        out.push(kij);
+        out.insert(kij);
         if let Some(kji) = pairs.find(j, i) {
-            out.push(kji);
+            out.insert(kji);
         }
     };
     for &f in failed {
@@ -62,22 +113,18 @@ pub fn pairs_to_remove(pairs: &Pairs, x0: &[[f64; 3]], active: impl Fn(usize) ->
             }
         }
     }
-    out.sort_unstable();
-    out.dedup();
     out
 }
 
-/// The particles whose pair set a removal changes (both ends of every removed pair), sorted.
-pub fn touched_particles(pairs: &Pairs, removed: &[usize]) -> Vec<u32> {
-    let mut owner = Vec::with_capacity(removed.len() * 2);
-    for &k in removed {
+/// The particles whose pair set a removal changes (both ends of every removed pair), ascending.
+pub fn touched_particles(pairs: &Pairs, removed: &PairSet) -> Vec<u32> {
+    let mut touched = vec![false; pairs.particles()];
+    for k in removed.iter() {
         let i = pairs.owner(k);
-        owner.push(i as u32);
-        owner.push(pairs.neighbour(i, k) as u32);
+        touched[i] = true;
+        touched[pairs.neighbour(i, k)] = true;
     }
-    owner.sort_unstable();
-    owner.dedup();
-    owner
+    (0..touched.len()).filter(|&i| touched[i]).map(|i| i as u32).collect()
 }
 
 #[cfg(test)]
@@ -131,7 +178,7 @@ mod tests {
         let pairs = crate::scene::neighbours::build(&x, &body, 2.5);
         let all = |_: usize| true;
         let removed = pairs_to_remove(&pairs, &x, all, &[3], DX);
-        let has = |i: usize, j: usize| removed.contains(&pairs.find(i, j).unwrap());
+        let has = |i: usize, j: usize| removed.contains(pairs.find(i, j).unwrap());
         for (i, j) in [(3, 1), (3, 2), (3, 4), (3, 5), (2, 4)] {
             assert!(has(i, j) && has(j, i), "pair ({i}, {j})");
         }
@@ -139,5 +186,22 @@ mod tests {
         let two = pairs_to_remove(&pairs, &x, all, &[1, 5], DX);
         assert_eq!(two, pairs_to_remove(&pairs, &x, all, &[5, 1], DX));
         assert_eq!(touched_particles(&pairs, &removed), vec![1, 2, 3, 4, 5]);
+        assert_eq!(removed.len(), 10, "five pairs, both ways");
+        let listed: Vec<usize> = removed.iter().collect();
+        assert!(listed.windows(2).all(|w| w[0] < w[1]) && listed.iter().all(|&k| removed.contains(k)));
+        assert_eq!(listed.len(), removed.len());
+    }
+
+    #[test]
+    fn pair_set_lists_its_pairs_in_order() {
+        let mut s = PairSet::new(100);
+        assert!(s.is_empty());
+        for k in [99, 0, 31, 32, 64, 31] {
+            s.insert(k);
+        }
+        assert_eq!(s.iter().collect::<Vec<_>>(), vec![0, 31, 32, 64, 99]);
+        assert_eq!(s.len(), 5);
+        assert_eq!(s.words().len(), 4);
+        assert!(s.contains(64) && !s.contains(63));
     }
 }

@@ -215,10 +215,10 @@ impl CpuEngine {
         let sc = self.scene.clone();
         let active = &self.active;
         let removed = pairs_to_remove(&sc.pairs, &sc.x0, |k| active[k >> 5] >> (k & 31) & 1 == 1, &failed, sc.numerics.cone_diameter);
-        for &k in &removed {
-            self.active[k >> 5] &= !(1u32 << (k & 31));
+        for (a, r) in self.active.iter_mut().zip(removed.words()) {
+            *a &= !r;
         }
-        for &k in &removed {
+        for k in removed.iter() {
             let i = sc.pairs.owner(k);
             self.half.remove(&mut self.half_active, i, sc.pairs.neighbour(i, k));
         }
