@@ -95,7 +95,7 @@ impl Pairs {
         let i = self.offsets.len() as i64 - 1;
         let fits = js.iter().all(|&j| i16::try_from(j as i64 - i).is_ok());
         if let Store::Shared { .. } = self.store {
-            self.store = Store::Offsets(self.offset_entries().expect("shared rows are offsets"));
+            self.store = Store::Offsets(self.offsets16().expect("shared rows are offsets").into_owned());
         }
         if !fits && matches!(self.store, Store::Offsets(_)) {
             self.store = Store::Plain(self.plain_entries());
@@ -114,14 +114,13 @@ impl Pairs {
         (0..self.particles()).flat_map(|i| self.js(i, self.range(i)).map(|j| j as u32)).collect()
     }
 
-    /// Every entry's `j - i` where they are offsets (stored or shared).
-    fn offset_entries(&self) -> Option<Vec<i16>> {
+    /// The offsets `j - i` of row `i`'s entries, where they are offsets (stored or shared).
+    #[inline(always)]
+    fn row_offsets(&self, i: usize) -> Option<&[i16]> {
         match &self.store {
-            Store::Offsets(o) => Some(o.clone()),
+            Store::Offsets(o) => Some(&o[self.range(i)]),
             Store::Plain(_) => None,
-            Store::Shared { table, at } => {
-                Some((0..self.particles()).flat_map(|i| &table[at[i] as usize..][..self.range(i).len()]).copied().collect())
-            }
+            Store::Shared { table, at } => Some(&table[at[i] as usize..][..self.range(i).len()]),
         }
     }
 
@@ -146,13 +145,13 @@ impl Pairs {
     /// The neighbours `j` of particle `i` at its CSR entries `ks` (a part of `range(i)`), in order.
     #[inline(always)]
     pub fn js(&self, i: usize, ks: std::ops::Range<usize>) -> Js<'_> {
-        match &self.store {
-            Store::Offsets(o) => Js::Offsets { i: i as isize, it: o[ks].iter() },
-            Store::Plain(p) => Js::Plain(p[ks].iter()),
-            Store::Shared { table, at } => {
-                let s = at[i] as usize + ks.start - self.offsets[i] as usize;
-                Js::Offsets { i: i as isize, it: table[s..s + ks.len()].iter() }
+        match (&self.store, self.row_offsets(i)) {
+            (Store::Plain(p), _) => Js::Plain(p[ks].iter()),
+            (_, Some(row)) => {
+                let s = ks.start - self.offsets[i] as usize;
+                Js::Offsets { i: i as isize, it: row[s..s + ks.len()].iter() }
             }
+            (_, None) => unreachable!("only the plain store has no offsets"),
         }
     }
 
@@ -166,10 +165,10 @@ impl Pairs {
     /// The neighbour `j` of pair `k` of particle `i` (`k` in `range(i)`).
     #[inline]
     pub fn neighbour(&self, i: usize, k: usize) -> usize {
-        match &self.store {
-            Store::Offsets(o) => (i as isize + o[k] as isize) as usize,
-            Store::Plain(p) => p[k] as usize,
-            Store::Shared { table, at } => (i as isize + table[at[i] as usize + k - self.offsets[i] as usize] as isize) as usize,
+        match (&self.store, self.row_offsets(i)) {
+            (Store::Plain(p), _) => p[k] as usize,
+            (_, Some(row)) => (i as isize + row[k - self.offsets[i] as usize] as isize) as usize,
+            (_, None) => unreachable!("only the plain store has no offsets"),
         }
     }
 
@@ -181,11 +180,9 @@ impl Pairs {
     /// The index of pair `(i, j)` in the CSR arrays, if `j` is a reference neighbour of `i`.
     pub fn find(&self, i: usize, j: usize) -> Option<usize> {
         let r = self.range(i);
-        let d = i16::try_from(j as i64 - i as i64).ok();
-        let at = match &self.store {
-            Store::Offsets(o) => d.and_then(|d| o[r.clone()].binary_search(&d).ok()),
-            Store::Plain(p) => p[r.clone()].binary_search(&(j as u32)).ok(),
-            Store::Shared { table, at } => d.and_then(|d| table[at[i] as usize..][..r.len()].binary_search(&d).ok()),
+        let at = match (&self.store, self.row_offsets(i)) {
+            (Store::Plain(p), _) => p[r.clone()].binary_search(&(j as u32)).ok(),
+            (_, row) => i16::try_from(j as i64 - i as i64).ok().and_then(|d| row?.binary_search(&d).ok()),
         };
         at.map(|k| r.start + k)
     }
@@ -200,7 +197,7 @@ impl Pairs {
         match &self.store {
             Store::Offsets(o) => Some(std::borrow::Cow::Borrowed(o)),
             Store::Plain(_) => None,
-            Store::Shared { .. } => self.offset_entries().map(std::borrow::Cow::Owned),
+            Store::Shared { .. } => Some(std::borrow::Cow::Owned((0..self.particles()).flat_map(|i| self.row_offsets(i).unwrap_or_default()).copied().collect())),
         }
     }
 
@@ -252,7 +249,7 @@ impl Pairs {
     pub fn append(&mut self, other: &Pairs) {
         let (shift, base) = (self.particles(), self.len() as u32);
         let share = self.shared().is_some() || other.shared().is_some();
-        match (self.offset_entries(), other.offsets16()) {
+        match (self.offsets16().map(std::borrow::Cow::into_owned), other.offsets16()) {
             // An offset j - i is the same after both ends are shifted.
             (Some(mut a), Some(b)) => {
                 a.extend_from_slice(&b);
