@@ -1,6 +1,6 @@
-// neighbours.wgsl: appended to every pass that declares `nbr` (the CSR neighbour list, gpu::buffers::NeighbourList).
+// neighbours.wgsl: appended to every pass that declares `nbr` (the CSR neighbour list, gpu::neighbours::NeighbourList).
 
-/// Set by the host (gpu::buffers::NeighbourList::code): 0, `nbr[k]` is `j`; 1, `nbr` holds each pair's offset
+/// Set by the host (gpu::neighbours::NeighbourList::code): 0, `nbr[k]` is `j`; 1, `nbr` holds each pair's offset
 /// `j - i` in 16 bits, two pairs a word (pair `k` in the low half of word `k / 2` when `k` is even); 2, rows
 /// shared: `nbr[i] + k` (modulo 2^32) is the half word of `nbr` that holds pair `k`'s offset.
 override NBR_LAYOUT: u32 = 0u;

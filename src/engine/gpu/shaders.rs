@@ -28,7 +28,7 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
     ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),
 ];
 
-/// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::buffers::NeighbourList).
+/// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::neighbours::NeighbourList).
 pub const NBR_LAYOUT: &str = "NBR_LAYOUT";
 
 /// The override constant of `deformation.wgsl`: whether `f_off` holds `F_off` for every particle
