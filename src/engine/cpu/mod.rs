@@ -6,6 +6,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
+mod lanes;
 mod pairs;
 mod schedule;
 mod stabilisation;

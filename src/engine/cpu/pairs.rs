@@ -105,33 +105,53 @@ impl Topology<'_> {
         let js = self.half.js(i);
         let fly = self.cache.is_none();
         if fly {
-            rows.k.clear();
-            rows.d.clear();
-            let xi = self.x(i);
-            for (k, &j) in range.clone().zip(js) {
-                if self.half_active[k] != 0 {
-                    rows.k.push(k as u32);
-                    rows.d.push(xi - self.x(j as usize));
-                }
-            }
-            let n = rows.k.len();
-            rows.w.resize(n, 0.0);
-            rows.g.resize(n, Vector3::zeros());
-            self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
+            self.fill(i, rows);
         }
         // The cached row as zipped slices: no bounds check per pair.
         let cached = self.cache.as_ref().filter(|_| !fly).map(|c| {
             let r = range.clone();
             js.iter().zip(&self.half_active[r.clone()]).zip(&c.w[r.clone()]).zip(&c.g[r])
         });
-        HalfIter { topo: self, cached, start: range.start, js, rows, r: 0 }
+        HalfIter { cached, rows, r: 0 }
     }
 
+    /// The half pairs of `i` as parallel slices (upper particle, activity, `Wt`, `gradWt`): the cached row
+    /// as it is stored (pairs inactive both ways included, with activity 0), or the row's pairs with an
+    /// active end evaluated on the fly into `rows`.
     #[inline(always)]
-    fn pair(&self, k: usize, j: u32, w: f64, g: Vector3<f64>) -> Option<HalfPair> {
-        let a = self.half_active[k];
-        (a != 0).then_some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g })
+    pub(super) fn row_slices<'s>(&'s self, i: usize, rows: &'s mut Rows) -> RowSlices<'s> {
+        let range = self.half.range(i);
+        match self.cache {
+            Some(c) => RowSlices { j: self.half.js(i), a: &self.half_active[range.clone()], w: &c.w[range.clone()], g: &c.g[range] },
+            None => {
+                self.fill(i, rows);
+                RowSlices { j: &rows.j, a: &rows.a, w: &rows.w, g: &rows.g }
+            }
+        }
     }
+
+    /// `rows`: the half pairs of `i` with an active end, their kernels evaluated on the fly (a whole row at
+    /// once lets the kernel arithmetic vectorise).
+    #[inline(always)]
+    fn fill(&self, i: usize, rows: &mut Rows) {
+        rows.j.clear();
+        rows.a.clear();
+        rows.d.clear();
+        let xi = self.x(i);
+        for (k, &j) in self.half.range(i).zip(self.half.js(i)) {
+            let a = self.half_active[k];
+            if a != 0 {
+                rows.j.push(j);
+                rows.a.push(a);
+                rows.d.push(xi - self.x(j as usize));
+            }
+        }
+        let n = rows.j.len();
+        rows.w.resize(n, 0.0);
+        rows.g.resize(n, Vector3::zeros());
+        self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
+    }
+
 
     /// The active neighbours `j` of `i` (its full row) with `(j, Wt_ij, gradWt_ij)`, evaluated on the fly
     /// on both paths (the fracture pass needs a few particles' rows only).
@@ -147,12 +167,9 @@ impl Topology<'_> {
 
 /// The iterator of [`Topology::half_pairs`]: over the cache's half pairs, or over the row evaluated on the fly.
 pub(super) struct HalfIter<'a> {
-    topo: &'a Topology<'a>,
     /// The cache's row (`j`, activity, `Wt`, `gradWt`); `None` on the fly.
     cached: Option<CachedRow<'a>>,
-    /// The row's first half pair, and the row's upper particles (`HalfPairs::js`).
-    start: usize,
-    js: &'a [u32],
+    /// The row evaluated on the fly, and the next of its pairs.
     rows: &'a Rows,
     r: usize,
 }
@@ -171,24 +188,31 @@ impl Iterator for HalfIter<'_> {
                 }
             }
         } else {
-            while self.r < self.rows.k.len() {
-                let r = self.r;
+            if let (Some(&j), Some(&a)) = (self.rows.j.get(self.r), self.rows.a.get(self.r)) {
+                let p = HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w: self.rows.w[self.r], g: self.rows.g[self.r] };
                 self.r += 1;
-                let k = self.rows.k[r] as usize;
-                if let Some(p) = self.topo.pair(k, self.js[k - self.start], self.rows.w[r], self.rows.g[r]) {
-                    return Some(p);
-                }
+                return Some(p);
             }
         }
         None
     }
 }
 
+/// A row's half pairs as parallel slices ([`Topology::row_slices`]): the upper particle `j`, the activity
+/// (`TO_I | TO_J` bits), `Wt_ij` and `gradWt_ij`.
+pub(super) struct RowSlices<'s> {
+    pub(super) j: &'s [u32],
+    pub(super) a: &'s [u8],
+    pub(super) w: &'s [f64],
+    pub(super) g: &'s [Vector3<f64>],
+}
+
 /// One particle's half pairs with their kernel values, reused across particles by each block (evaluating
 /// a whole row at once lets the kernel arithmetic vectorise).
 #[derive(Default)]
 pub(super) struct Rows {
-    k: Vec<u32>,
+    j: Vec<u32>,
+    a: Vec<u8>,
     d: Vec<Vector3<f64>>,
     w: Vec<f64>,
     g: Vec<Vector3<f64>>,

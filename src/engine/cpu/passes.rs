@@ -8,11 +8,13 @@ use rayon::prelude::*;
 
 use std::ops::Range;
 
+use super::lanes::{self, BlockLoop, L, LANES};
 use super::pairs::{Rows, Topology};
-use super::schedule::Scatter;
+use super::schedule::{Scatter, TO_I, TO_J};
 use super::stabilisation::Stabilisation;
 use super::{body_force, v3, CpuEngine, CHUNK};
 use crate::physics::kinematics::{det_minus_one, GradientSums};
+use crate::scene::Scene;
 
 /// What the deformation pass sums into per particle, for `u` (slot 0) and `v` (slot 1): `F` and `Fdot`
 /// themselves (`GradientSums::a`), with the `Wt` sums (`GradientSums::b`) beside them where some particle
@@ -180,35 +182,8 @@ impl CpuEngine {
         let mut forces = vec![[Vector3::zeros(); 2]; sc.len()];
         // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
         let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
-        self.half.run(&mut forces, |acc, block| {
-            let mut rows = Rows::default();
-            for i in block {
-                let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
-                let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
-                let ri = if stab.on { Some(stab.row(sc, &topo, u, v, &h, i)) } else { None };
-                for p in topo.half_pairs(i, &mut rows) {
-                    // Antisymmetric in the raw gradient: the term of `(j, i)` is `-t`, exactly.
-                    let t = if with_w { (qmi + q_mat[p.j]) * p.g + (qvi - q_vec[p.j]) * p.w } else { (qmi + q_mat[p.j]) * p.g };
-                    let s = match &ri {
-                        Some(ri) => stab.pair(sc, &topo, u, v, &h, ri, p.j, p.w, p.g),
-                        None => Vector3::zeros(),
-                    };
-                    let volj = sc.volume[p.j];
-                    if p.to_i {
-                        force += t * volj;
-                        fstab += s * volj;
-                    }
-                    if p.to_j {
-                        let out = acc.at(p.j);
-                        out[0] -= t * voli;
-                        out[1] -= s * voli;
-                    }
-                }
-                let out = acc.at(i);
-                out[0] += force;
-                out[1] += fstab;
-            }
-        });
+        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h: &h, stab: &stab, with_w, with_hg: stab.on && stab.hourglass_on() };
+        self.half.run(&mut forces, |acc, block| lanes::run_block(&force_loop, acc, block));
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
         self.acc
@@ -285,5 +260,92 @@ impl CpuEngine {
             }
             *u += vhat * dt;
         });
+    }
+}
+
+/// The force loop's pair terms (SPEC §3, §12) on one block of the schedule, four half pairs at a time
+/// (`lanes.rs`).
+struct ForceLoop<'a> {
+    topo: &'a Topology<'a>,
+    sc: &'a Scene,
+    q_mat: &'a [Matrix3<f64>],
+    q_vec: &'a [Vector3<f64>],
+    u: &'a [Vector3<f64>],
+    v: &'a [Vector3<f64>],
+    /// `H = F - I` per particle (empty without stabilisation).
+    h: &'a [Matrix3<f64>],
+    stab: &'a Stabilisation<'a>,
+    /// With the `q = P c` term (some particle's kernel fell back).
+    with_w: bool,
+    /// With the hourglass term.
+    with_hg: bool,
+}
+
+impl BlockLoop for ForceLoop<'_> {
+    /// `[internal, stabilisation]` force per unit `V_i`.
+    type Acc = [Vector3<f64>; 2];
+
+    #[inline(always)]
+    fn block(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, block: Range<usize>) {
+        let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, .. } = *self;
+        let mut rows = Rows::default();
+        for i in block {
+            let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
+            let (qmi, qvi, voli) = (q_mat[i], q_vec[i], L::splat(sc.volume[i]));
+            let ri = if stab.on { Some(stab.row(sc, topo, u, v, h, i)) } else { None };
+            let row = topo.row_slices(i, &mut rows);
+            // The row's half pairs four at a time; a short last batch repeats its last pair in the unused
+            // lanes. A pair active neither way (activity 0) is computed and not added.
+            let len = row.j.len();
+            let mut start = 0;
+            while start < len {
+                let n = (len - start).min(LANES);
+                let at = |k: usize| start + k.min(n - 1);
+                let js: [usize; LANES] = std::array::from_fn(|k| row.j[at(k)] as usize);
+                let w = L::from_fn(|k| row.w[at(k)]);
+                let volj = L::gather(&js, |j| sc.volume[j]);
+                // The stabilisation force: `0 + hourglass + viscosity` (the terms that are on).
+                let (s_j, s_i) = match &ri {
+                    Some(ri) => {
+                        let zero = L::splat(0.0);
+                        let mut s = [zero, zero, zero];
+                        if self.with_hg {
+                            s = lanes::add_v(s, stab.hourglass(sc, u, h, ri, &js, w));
+                        }
+                        for (k, &j) in js.iter().enumerate().take(n) {
+                            if let Some(vis) = stab.viscosity(sc, topo, u, v, ri, j, row.g[start + k]) {
+                                for c in 0..3 {
+                                    s[c].0[k] += vis[c];
+                                }
+                            }
+                        }
+                        (lanes::scale_v(s, volj), lanes::scale_v(s, voli))
+                    }
+                    None => {
+                        let zero = L::splat(0.0);
+                        ([zero, zero, zero], [zero, zero, zero])
+                    }
+                };
+                for (k, &j) in js.iter().enumerate().take(n) {
+                    let (a, gw) = (row.a[start + k], row.g[start + k]);
+                    // The internal force, one pair at a time (its few operations a pair gain nothing in
+                    // lanes, measured); antisymmetric in the raw gradient: the term of `(j, i)` is `-t`.
+                    let t = if self.with_w { (qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * row.w[start + k] } else { (qmi + q_mat[j]) * gw };
+                    if a & TO_I != 0 {
+                        force += t * volj.0[k];
+                        fstab += lanes::lane(&s_j, k);
+                    }
+                    if a & TO_J != 0 {
+                        let out = acc.at(j);
+                        out[0] -= t * voli.0[k];
+                        out[1] -= lanes::lane(&s_i, k);
+                    }
+                }
+                start += n;
+            }
+            let out = acc.at(i);
+            out[0] += force;
+            out[1] += fstab;
+        }
     }
 }

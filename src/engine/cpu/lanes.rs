@@ -1,0 +1,223 @@
+//! Four half pairs at a time: the hourglass force of the force loop (SPEC §12, ~60 operations a pair) on
+//! lanes of `[f64; 4]`, which the compiler turns into vector instructions (one AVX2 register a lane set
+//! where the CPU has it, [`run_block`]). The loops' lighter terms (the internal force, the deformation and
+//! XSPH sums) stay one pair at a time: in lanes they gained nothing (measured), being bound by their loads
+//! and scatters, not their arithmetic. Every lane's arithmetic is the scalar code's, operation for operation and in the same
+//! order (nalgebra's: `m * v` row by row as `(m0 v0 + m1 v1) + m2 v2`, `a.dot(b)` as `(a0 b0 + a1 b1) +
+//! a2 b2`), so results are bit-identical to computing one pair at a time (tests below).
+
+use std::ops::{Add, Div, Mul, Neg, Range, Sub};
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::schedule::Scatter;
+
+/// Half pairs per batch.
+pub(super) const LANES: usize = 4;
+
+/// One `f64` per lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct L(pub(super) [f64; LANES]);
+
+/// A 3-vector per lane.
+pub(super) type V = [L; 3];
+/// A 3x3 matrix per lane, column-major as nalgebra's: `m[c][r]` is row `r` of column `c`.
+pub(super) type M = [[L; 3]; 3];
+
+impl L {
+    #[inline(always)]
+    pub(super) fn splat(x: f64) -> L {
+        L([x; LANES])
+    }
+
+    /// `f(k)` in lane `k`.
+    #[inline(always)]
+    pub(super) fn from_fn(f: impl Fn(usize) -> f64) -> L {
+        let mut r = [0.0; LANES];
+        for (k, x) in r.iter_mut().enumerate() {
+            *x = f(k);
+        }
+        L(r)
+    }
+
+    /// `f(js[k])` in lane `k`.
+    #[inline(always)]
+    pub(super) fn gather(js: &[usize; LANES], f: impl Fn(usize) -> f64) -> L {
+        L::from_fn(|k| f(js[k]))
+    }
+
+    #[inline(always)]
+    fn zip(self, o: L, f: impl Fn(f64, f64) -> f64) -> L {
+        L::from_fn(|k| f(self.0[k], o.0[k]))
+    }
+}
+
+impl Add for L {
+    type Output = L;
+    #[inline(always)]
+    fn add(self, o: L) -> L {
+        self.zip(o, |a, b| a + b)
+    }
+}
+
+impl Sub for L {
+    type Output = L;
+    #[inline(always)]
+    fn sub(self, o: L) -> L {
+        self.zip(o, |a, b| a - b)
+    }
+}
+
+impl Mul for L {
+    type Output = L;
+    #[inline(always)]
+    fn mul(self, o: L) -> L {
+        self.zip(o, |a, b| a * b)
+    }
+}
+
+impl Div for L {
+    type Output = L;
+    #[inline(always)]
+    fn div(self, o: L) -> L {
+        self.zip(o, |a, b| a / b)
+    }
+}
+
+impl Neg for L {
+    type Output = L;
+    #[inline(always)]
+    fn neg(self) -> L {
+        let mut r = self.0;
+        for x in &mut r {
+            *x = -*x;
+        }
+        L(r)
+    }
+}
+
+/// The vectors `a[j]` of the lanes' indices.
+#[inline(always)]
+pub(super) fn vectors(a: &[Vector3<f64>], js: &[usize; LANES]) -> V {
+    [L::gather(js, |j| a[j].x), L::gather(js, |j| a[j].y), L::gather(js, |j| a[j].z)]
+}
+
+/// The matrices `a[j]` of the lanes' indices.
+#[inline(always)]
+pub(super) fn matrices(a: &[Matrix3<f64>], js: &[usize; LANES]) -> M {
+    let col = |c: usize| [L::gather(js, |j| a[j][(0, c)]), L::gather(js, |j| a[j][(1, c)]), L::gather(js, |j| a[j][(2, c)])];
+    [col(0), col(1), col(2)]
+}
+
+/// One vector in every lane.
+#[inline(always)]
+pub(super) fn splat_v(a: &Vector3<f64>) -> V {
+    [L::splat(a.x), L::splat(a.y), L::splat(a.z)]
+}
+
+/// One matrix in every lane.
+#[inline(always)]
+pub(super) fn splat_m(a: &Matrix3<f64>) -> M {
+    let col = |c: usize| [L::splat(a[(0, c)]), L::splat(a[(1, c)]), L::splat(a[(2, c)])];
+    [col(0), col(1), col(2)]
+}
+
+#[inline(always)]
+pub(super) fn add_v(a: V, b: V) -> V {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline(always)]
+pub(super) fn sub_v(a: V, b: V) -> V {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline(always)]
+pub(super) fn scale_v(a: V, s: L) -> V {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+#[inline(always)]
+pub(super) fn add_m(a: M, b: M) -> M {
+    [add_v(a[0], b[0]), add_v(a[1], b[1]), add_v(a[2], b[2])]
+}
+
+/// `m * v`, as nalgebra forms it: row `r` is `(m[r,0] v0 + m[r,1] v1) + m[r,2] v2`.
+#[inline(always)]
+pub(super) fn mat_vec(m: &M, v: &V) -> V {
+    let row = |r: usize| m[0][r] * v[0] + m[1][r] * v[1] + m[2][r] * v[2];
+    [row(0), row(1), row(2)]
+}
+
+/// `a.dot(b)`, as nalgebra forms it for 3-vectors: `(a0 b0 + a1 b1) + a2 b2`.
+#[inline(always)]
+pub(super) fn dot(a: &V, b: &V) -> L {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `a.norm_squared()`, as nalgebra forms it (`0 + a.dot(a)`).
+#[inline(always)]
+pub(super) fn norm_squared(a: &V) -> L {
+    L::splat(0.0) + dot(a, a)
+}
+
+/// Lane `k` of a lane vector.
+#[inline(always)]
+pub(super) fn lane(a: &V, k: usize) -> Vector3<f64> {
+    Vector3::new(a[0].0[k], a[1].0[k], a[2].0[k])
+}
+
+/// A neighbour loop's work on one block of the schedule ([`HalfPairs::run`](super::schedule::HalfPairs::run)),
+/// run by [`run_block`]. Implementations mark `block` `#[inline(always)]`, so that it is compiled into
+/// each of `run_block`'s variants.
+pub(super) trait BlockLoop {
+    type Acc;
+    fn block(&self, acc: &mut Scatter<Self::Acc>, block: Range<usize>);
+}
+
+/// Runs `l.block` compiled for AVX2 where the CPU has it (four lanes a register; x86-64's baseline, SSE2,
+/// has two), else as compiled for the baseline. The same IEEE operations run either way (no fused
+/// multiply-add is enabled), so results do not depend on which variant runs.
+pub(super) fn run_block<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
+            l.block(acc, block)
+        }
+        // SAFETY: the CPU has AVX2 (checked at run time).
+        return unsafe { avx2(l, acc, block) };
+    }
+    l.block(acc, block)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((*seed % 7) as i32 - 3)
+    }
+
+    /// Lane arithmetic against nalgebra's, bit for bit, on random values of mixed magnitudes.
+    #[test]
+    fn lanes_match_nalgebra_bit_for_bit() {
+        let mut seed = 7;
+        for _ in 0..1000 {
+            let ms: Vec<Matrix3<f64>> = (0..LANES).map(|_| Matrix3::from_fn(|_, _| lcg(&mut seed))).collect();
+            let vs: Vec<Vector3<f64>> = (0..LANES).map(|_| Vector3::from_fn(|_, _| lcg(&mut seed))).collect();
+            let ws: Vec<Vector3<f64>> = (0..LANES).map(|_| Vector3::from_fn(|_, _| lcg(&mut seed))).collect();
+            let js = [0, 1, 2, 3];
+            let (m, v, w) = (matrices(&ms, &js), vectors(&vs, &js), vectors(&ws, &js));
+            let (mv, d, n, s) = (mat_vec(&m, &v), dot(&v, &w), norm_squared(&v), add_m(m, m));
+            for k in 0..LANES {
+                let bits = |a: Vector3<f64>| a.map(f64::to_bits);
+                assert_eq!(bits(lane(&mv, k)), bits(ms[k] * vs[k]));
+                assert_eq!(d.0[k].to_bits(), vs[k].dot(&ws[k]).to_bits());
+                assert_eq!(n.0[k].to_bits(), vs[k].norm_squared().to_bits());
+                assert_eq!(lane(&s[1], k), (ms[k] + ms[k]).column(1).into_owned());
+            }
+        }
+    }
+}
