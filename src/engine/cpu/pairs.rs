@@ -152,7 +152,6 @@ impl Topology<'_> {
         self.spline.rows(&rows.d, &mut rows.w, &mut rows.g);
     }
 
-
     /// The active neighbours `j` of `i` (its full row) with `(j, Wt_ij, gradWt_ij)`, evaluated on the fly
     /// on both paths (the fracture pass needs a few particles' rows only).
     pub(super) fn full_row(&self, i: usize) -> Vec<(usize, f64, Vector3<f64>)> {
@@ -187,12 +186,10 @@ impl Iterator for HalfIter<'_> {
                     return Some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g });
                 }
             }
-        } else {
-            if let (Some(&j), Some(&a)) = (self.rows.j.get(self.r), self.rows.a.get(self.r)) {
-                let p = HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w: self.rows.w[self.r], g: self.rows.g[self.r] };
-                self.r += 1;
-                return Some(p);
-            }
+        } else if let (Some(&j), Some(&a)) = (self.rows.j.get(self.r), self.rows.a.get(self.r)) {
+            let p = HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w: self.rows.w[self.r], g: self.rows.g[self.r] };
+            self.r += 1;
+            return Some(p);
         }
         None
     }
