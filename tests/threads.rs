@@ -1,5 +1,6 @@
 //! The cpu engine gives the same numbers, to the last bit, on 1 and 2 threads: its neighbour loops add
-//! each particle's pair terms in a fixed order (a coloured block schedule), whatever the pool.
+//! each particle's pair terms in a fixed order (a coloured block schedule), whatever the pool. And on
+//! either variant of its four-lane loops (AVX2 or x86-64's baseline, SSE2).
 
 mod common;
 
@@ -64,4 +65,33 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
     assert!(one.column("kinetic_J").iter().any(|&k| k > 0.0), "the ring should move");
     assert_eq!(one.header, two.header);
     assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
+}
+
+/// The force loop's hourglass term runs four pairs at a time, compiled for AVX2 where the CPU has it and
+/// for the baseline (SSE2) otherwise; both do the same IEEE operations, so the state after 30 steps of the
+/// stabilised scripted-failure bar is the same to the last bit. (Other tests of this binary running
+/// meanwhile take the baseline while it is forced: the same results, by what this checks.)
+#[test]
+fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
+    let (scene, st, _) = common::scripted_failure_with(2, &["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""]);
+    assert!(scene.numerics.hourglass > 0.0, "the check needs the hourglass term on");
+    let run = |baseline: bool| -> State {
+        ringsph::engine::cpu::use_baseline_simd(baseline);
+        let mut e = CpuEngine::new(scene.clone());
+        e.load(&st);
+        e.run_pass(Pass::Fracture);
+        e.set_dt(scene.stable_dt(25.0, 1.0));
+        e.advance(30).unwrap();
+        let s = e.snapshot();
+        ringsph::engine::cpu::use_baseline_simd(false);
+        s
+    };
+    let (avx2, baseline) = (run(false), run(true));
+    #[cfg(target_arch = "x86_64")]
+    println!("AVX2 on this CPU: {} (without it both runs take the baseline)", std::arch::is_x86_feature_detected!("avx2"));
+    assert!(avx2.u.iter().any(|u| u != &[0.0; 3]));
+    assert_eq!(avx2.active, baseline.active);
+    assert_eq!((&avx2.u, &avx2.v, &avx2.acc, &avx2.f), (&baseline.u, &baseline.v, &baseline.acc, &baseline.f));
+    assert_eq!((&avx2.s, &avx2.p, &avx2.ep, &avx2.d), (&baseline.s, &baseline.p, &baseline.ep, &baseline.d));
+    assert_eq!((&avx2.wext, &avx2.wstab), (&baseline.wext, &baseline.wstab));
 }

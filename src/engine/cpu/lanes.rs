@@ -7,6 +7,7 @@
 //! a2 b2`), so results are bit-identical to computing one pair at a time (tests below).
 
 use std::ops::{Add, Div, Mul, Neg, Range, Sub};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -175,12 +176,16 @@ pub(super) trait BlockLoop {
     fn block(&self, acc: &mut Scatter<Self::Acc>, block: Range<usize>);
 }
 
+/// Whether [`run_block`] keeps to the baseline variant where the CPU has AVX2 too
+/// ([`use_baseline_simd`](super::use_baseline_simd)).
+pub(super) static BASELINE: AtomicBool = AtomicBool::new(false);
+
 /// Runs `l.block` compiled for AVX2 where the CPU has it (four lanes a register; x86-64's baseline, SSE2,
 /// has two), else as compiled for the baseline. The same IEEE operations run either way (no fused
 /// multiply-add is enabled), so results do not depend on which variant runs.
 pub(super) fn run_block<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if !BASELINE.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
         unsafe fn avx2<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
             l.block(acc, block)

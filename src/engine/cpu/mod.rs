@@ -16,6 +16,13 @@ use super::{Engine, Pass, State, STEP_PASSES};
 use pairs::PairKernels;
 use schedule::HalfPairs;
 pub use pairs::PAIR_CACHE_BYTES;
+
+/// Runs the cpu engine's four-lane loops (`lanes.rs`) as compiled for x86-64's baseline (SSE2) even where the
+/// CPU has AVX2, process-wide (`true`), or as compiled for AVX2 where it has it (`false`, the default).
+/// Results are the same either way (`tests/threads.rs` checks it); this exists for that check.
+pub fn use_baseline_simd(on: bool) {
+    lanes::BASELINE.store(on, std::sync::atomic::Ordering::Relaxed);
+}
 use crate::loading::{body_means, BodyLoad, BodyLoading};
 use crate::physics::fracture::{pairs_to_remove, touched_particles};
 use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
