@@ -16,6 +16,12 @@ use super::{Engine, Pass, State, STEP_PASSES};
 use pairs::PairKernels;
 use schedule::HalfPairs;
 pub use pairs::PAIR_CACHE_BYTES;
+use crate::loading::{body_means, BodyLoad, BodyLoading};
+use crate::physics::fracture::{pairs_to_remove, touched_particles};
+use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
+use crate::physics::kinematics::{det_minus_one, pk1};
+use crate::physics::stress::{update_material_point, MaterialPoint};
+use crate::scene::{Renormalisation, Scene};
 
 /// Runs the cpu engine's four-lane loops (`lanes.rs`) as compiled for x86-64's baseline (SSE2) even where the
 /// CPU has AVX2, process-wide (`true`), or as compiled for AVX2 where it has it (`false`, the default).
@@ -23,12 +29,6 @@ pub use pairs::PAIR_CACHE_BYTES;
 pub fn use_baseline_simd(on: bool) {
     lanes::BASELINE.store(on, std::sync::atomic::Ordering::Relaxed);
 }
-use crate::loading::{body_means, BodyLoad, BodyLoading};
-use crate::physics::fracture::{pairs_to_remove, touched_particles};
-use crate::physics::kernel::{correction, KernelCorrection, KernelSums, Spline};
-use crate::physics::kinematics::{det_minus_one, pk1};
-use crate::physics::stress::{update_material_point, MaterialPoint};
-use crate::scene::{Renormalisation, Scene};
 
 pub struct CpuEngine {
     /// The scene the passes run on: the run's scene, or for rings its copy in the engine's own order.

@@ -182,7 +182,7 @@ impl CpuEngine {
         let mut forces = vec![[Vector3::zeros(); 2]; sc.len()];
         // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
         let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
-        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h: &h, stab: &stab, with_w, with_hg: stab.on && stab.hourglass_on() };
+        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h: &h, stab: &stab, with_w };
         self.half.run(&mut forces, |acc, block| lanes::run_block(&force_loop, acc, block));
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
@@ -277,8 +277,6 @@ struct ForceLoop<'a> {
     stab: &'a Stabilisation<'a>,
     /// With the `q = P c` term (some particle's kernel fell back).
     with_w: bool,
-    /// With the hourglass term.
-    with_hg: bool,
 }
 
 impl BlockLoop for ForceLoop<'_> {
@@ -305,11 +303,11 @@ impl BlockLoop for ForceLoop<'_> {
                 let w = L::from_fn(|k| row.w[at(k)]);
                 let volj = L::gather(&js, |j| sc.volume[j]);
                 // The stabilisation force: `0 + hourglass + viscosity` (the terms that are on).
+                let zero = [L::splat(0.0); 3];
                 let (s_j, s_i) = match &ri {
                     Some(ri) => {
-                        let zero = L::splat(0.0);
-                        let mut s = [zero, zero, zero];
-                        if self.with_hg {
+                        let mut s = zero;
+                        if stab.hourglass_on() {
                             s = lanes::add_v(s, stab.hourglass(sc, u, h, ri, &js, w));
                         }
                         for (k, &j) in js.iter().enumerate().take(n) {
@@ -321,10 +319,7 @@ impl BlockLoop for ForceLoop<'_> {
                         }
                         (lanes::scale_v(s, volj), lanes::scale_v(s, voli))
                     }
-                    None => {
-                        let zero = L::splat(0.0);
-                        ([zero, zero, zero], [zero, zero, zero])
-                    }
+                    None => (zero, zero),
                 };
                 for (k, &j) in js.iter().enumerate().take(n) {
                     let (a, gw) = (row.a[start + k], row.g[start + k]);

@@ -113,10 +113,10 @@ mod tests {
         let stab = Stabilisation::of(&sc, &youngs);
         assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
         let mut checked = 0;
+        let x = |j: usize| super::super::v3(&sc.x0[j]);
         for i in (0..n).step_by(97) {
-            let topo_x = |j: usize| Vector3::new(sc.x0[j][0], sc.x0[j][1], sc.x0[j][2]);
             let ei = youngs[sc.material[i] as usize];
-            let ri = Row { x: topo_x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
+            let ri = Row { x: x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
             let js: Vec<usize> = sc.pairs.row(i).map(|(_, j)| j).collect();
             for chunk in js.chunks(LANES) {
                 let lanes_js: [usize; LANES] = std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)]);
@@ -124,7 +124,7 @@ mod tests {
                 let got = stab.hourglass(&sc, &u, &h, &ri, &lanes_js, w);
                 for (k, &j) in chunk.iter().enumerate() {
                     let e = if stab.single { ei } else { 0.5 * (ei + youngs[sc.material[j] as usize]) };
-                    let want = hourglass_pair(topo_x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
+                    let want = hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
                     assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j})");
                     checked += 1;
                 }
