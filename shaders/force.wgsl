@@ -1,6 +1,7 @@
 // force.wgsl: internal and stabilisation (hourglass, viscosity) forces, body force, acceleration and the
-// work terms (`main`), then the velocity update and prescribed velocities (`integrate`: a second dispatch,
-// since the viscosity of `main` reads the neighbours' velocities) (SPEC §3, §4, §8, §12).
+// work terms (`main`), and the velocity update and prescribed velocities: in `main` itself without
+// viscosity, else in `integrate`, a second dispatch, since the viscosity of `main` reads the neighbours'
+// velocities of the step's start (SPEC §3, §4, §8, §12).
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> materials: array<Material>;
@@ -30,6 +31,10 @@ struct BodyForces {
 
 /// A uniform copy of loading.wgsl's `body_load` (the storage buffers of this pass are at the limit).
 @group(0) @binding(14) var<uniform> body_forces: BodyForces;
+
+/// Set by the host (gpu::buffers::Buffers::viscous): the Monaghan viscosity is on, and `integrate` updates
+/// the velocities after `main`; otherwise `main` writes them (no thread reads another particle's `vel`).
+override VISCOUS: bool = true;
 
 /// `H = F - I` of particle `i` from its three rows.
 fn load_h(i: u32) -> mat3x3f {
@@ -81,7 +86,7 @@ fn body_force(i: u32, u: vec2f) -> vec3f {
 /// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]` plus the stabilisation
 /// forces, `a = f/m` (with the body force) into `acc.xyz`; the work of the stabilisation forces (`acc.w`),
 /// the body force and the prescribed velocities over the step (SPEC §3, §4, §12; mirrors
-/// CpuEngine::force_pass). Velocities are left to `integrate`.
+/// CpuEngine::force_pass). Velocities: here without viscosity, else left to `integrate`.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
@@ -95,7 +100,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     let qi1 = qmat[3u * i + 1u];
     let qi2 = qmat[3u * i + 2u];
     let alpha = params.hourglass;
-    let viscous = params.visc_a > 0.0 || params.visc_b > 0.0;
+    let viscous = VISCOUS;
     let mi = materials[flags[i] & FLAG_MATERIAL];
     var hi = mat3x3f();
     if (alpha > 0.0) {
@@ -154,6 +159,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         wstab += params.dt * dot(fstab, (v_old + v_new) * 0.5);
     }
     acc[i] = vec4f(a, wstab);
+    if (!viscous) {
+        // `integrate`'s update, v_old + a dt or the prescribed velocity.
+        vel[i] = vec4f(v_new, 0.0);
+    }
     if (loaded || prescribed) {
         var s2 = scal2[i];
         if (loaded) {
@@ -166,7 +175,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
 }
 
-/// The velocity update after `main`: `v^{n+1/2} = v^{n-1/2} + dt a^n`, or the prescribed velocity.
+/// The velocity update after `main` where the viscosity is on (`VISCOUS`): `v^{n+1/2} = v^{n-1/2} + dt a^n`,
+/// or the prescribed velocity.
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;

@@ -20,14 +20,18 @@ const PASSES: [(&str, f64, f64, bool); 5] = [
     // stress: kern, hdef, fdot read, flags, stress (2 rows), scal, scal2 read and written, qmat (3 rows)
     // written | F, Fdot, kernel read, the material point (136 B) read and written, Q, q written.
     ("stress", 64.0 + 96.0 + 8.0 + 64.0 + 64.0 + 48.0, 144.0 + 112.0 + 272.0 + 96.0, false),
-    // force: pos0, disp, hdef, qmat, flags, offsets, vel read, acc written; integrate: acc, bcvel, flags read,
-    // vel, scal2 read and written | Q, q, u, v, F read, the force scratch written and read, acc written, v and
-    // the three works read and written.
-    ("force", 16.0 * 2.0 + 96.0 + 8.0 + 16.0 + 16.0 + 16.0 + 16.0 + 4.0 + 64.0, 96.0 + 48.0 + 72.0 + 144.0 + 24.0 + 48.0 + 48.0, true),
+    // force: pos0, disp, hdef, qmat, flags, offsets, bcvel read, vel, scal2 read and written, acc written (with
+    // viscosity the velocities are updated by a second dispatch, `GPU_INTEGRATE`) | Q, q, u, v, F read, the
+    // force scratch written and read, acc written, v and the three works read and written.
+    ("force", 16.0 * 2.0 + 96.0 + 8.0 + 16.0 + 32.0 + 32.0 + 16.0, 96.0 + 48.0 + 72.0 + 144.0 + 24.0 + 48.0 + 48.0, true),
     // position: pos0, vel, hdef (first row), kern (last row), flags, offsets read, disp read and written |
     // v, F, failed, 1/S read, u read and written.
     ("position", 16.0 * 4.0 + 8.0 + 32.0, 24.0 + 72.0 + 16.0 + 48.0, true),
 ];
+
+/// The gpu force pass's second dispatch, `integrate`, which runs only with viscosity: `acc`, `flags` and `vel`
+/// read once more.
+const GPU_INTEGRATE: f64 = 16.0 + 4.0 + 16.0;
 
 /// Bytes streamed per pair visit besides the neighbour index (`NeighbourList::bytes_per_pair` on the gpu
 /// engine; [`CPU_INDEX`] on the cpu engine): the active bit.
@@ -52,7 +56,8 @@ pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan) -> 
             let particle = if engine == "cpu" { cpu } else { gpu };
             // The position pass loops over pairs only with XSPH on.
             let loops = loops && (p != "position" || runs("xsph"));
-            particle + if loops { pairs_per_particle * per_pair } else { 0.0 }
+            let integrate = if engine == "gpu" && p == "force" && runs("viscosity") { GPU_INTEGRATE } else { 0.0 };
+            particle + integrate + if loops { pairs_per_particle * per_pair } else { 0.0 }
         })
         .sum()
 }

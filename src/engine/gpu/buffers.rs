@@ -76,6 +76,10 @@ pub struct Buffers {
     /// continuous (`numerics.renormalisation = "continuous"`, the only writer), or a loaded state brings a
     /// non-zero one ([`Buffers::store_f_off`]). Else it is one placeholder row (17 MB less at 366k).
     pub f_off_full: bool,
+    /// Whether the Monaghan viscosity is on (the force shader's `VISCOUS`): it reads the neighbours' velocities
+    /// of the step's start, so the velocity update waits for a second dispatch (`integrate`); without it the
+    /// force pass's `main` updates the velocities itself.
+    pub viscous: bool,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -192,6 +196,7 @@ impl Buffers {
             body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
             neighbours,
             f_off_full,
+            viscous: scene.numerics.viscosity.iter().any(|&c| c > 0.0),
             origin,
         };
         let mut up = Uploader::new(gpu);

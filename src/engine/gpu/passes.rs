@@ -32,7 +32,7 @@ impl Program {
     /// The program of `file` with `bindings`; its override constants (the layout of `nbr`) from `b`.
     pub(super) fn new(device: &wgpu::Device, b: &Buffers, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
-        let constants = shaders::overrides(file, b.neighbours, b.f_off_full);
+        let constants = shaders::overrides(file, b.neighbours, b.f_off_full, b.viscous);
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
         assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
         let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
@@ -243,11 +243,15 @@ impl StressPass {
 /// Forces, acceleration, body force, velocity and prescribed velocities (SPEC §3, §4, §8, §12): `force.wgsl`.
 /// The body force comes from the uniform `body_forces` (not a storage buffer: this pass is at
 /// MAX_STORAGE_BUFFERS).
-pub struct ForcePass(Program);
+pub struct ForcePass {
+    program: Program,
+    /// `Buffers::viscous`: `integrate` runs after `main` (else `main` updates the velocities).
+    viscous: bool,
+}
 
 impl ForcePass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
-        ForcePass(Program::new(
+        let program = Program::new(
             device,
             b,
             "force.wgsl",
@@ -268,13 +272,17 @@ impl ForcePass {
                 (ReadWrite, &b.scal2),
                 (Uniform, &b.body_forces),
             ],
-        ))
+        );
+        ForcePass { program, viscous: b.viscous }
     }
 
-    /// `main` (forces, acceleration, work), then `integrate` (velocities).
+    /// `main` (forces, acceleration, work; and the velocities, without viscosity), then, with viscosity,
+    /// `integrate` (the velocities).
     pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 0, n);
-        self.0.record(enc, 1, n);
+        self.program.record(enc, 0, n);
+        if self.viscous {
+            self.program.record(enc, 1, n);
+        }
     }
 }
 

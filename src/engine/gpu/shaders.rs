@@ -35,9 +35,13 @@ pub const NBR_LAYOUT: &str = "NBR_LAYOUT";
 /// (gpu::buffers::Buffers::f_off_full), else it is a placeholder and `F_off` is zero.
 pub const HAS_F_OFF: &str = "HAS_F_OFF";
 
+/// The override constant of `force.wgsl`: whether the viscosity is on (gpu::buffers::Buffers::viscous), and
+/// so whether `integrate` updates the velocities after `main` (else `main` does).
+pub const VISCOUS: &str = "VISCOUS";
+
 /// The override constants of pass `file` (only a shader that declares one may be given it): the layout of
-/// `nbr` (`neighbours`) and whether `F_off` is stored (`f_off`).
-pub fn overrides(file: &str, neighbours: NeighbourList, f_off: bool) -> Vec<(&'static str, f64)> {
+/// `nbr` (`neighbours`), whether `F_off` is stored (`f_off`) and whether the viscosity is on (`viscous`).
+pub fn overrides(file: &str, neighbours: NeighbourList, f_off: bool, viscous: bool) -> Vec<(&'static str, f64)> {
     let flag = |b: bool| if b { 1.0 } else { 0.0 };
     let mut out = Vec::new();
     if PAIR_LOOPS.contains(&file) {
@@ -45,6 +49,9 @@ pub fn overrides(file: &str, neighbours: NeighbourList, f_off: bool) -> Vec<(&'s
     }
     if file == "deformation.wgsl" {
         out.push((HAS_F_OFF, flag(f_off)));
+    }
+    if file == "force.wgsl" {
+        out.push((VISCOUS, flag(viscous)));
     }
     out
 }
@@ -103,9 +110,10 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let given = overrides(file, NeighbourList::Packed, true);
+            let given = overrides(file, NeighbourList::Packed, true, true);
             assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
+            assert_eq!(source(file).contains(&format!("override {VISCOUS}")), given.iter().any(|c| c.0 == VISCOUS), "{file}");
         }
     }
 
