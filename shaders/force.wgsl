@@ -36,6 +36,11 @@ struct BodyForces {
 /// the velocities after `main`; otherwise `main` writes them (no thread reads another particle's `vel`).
 override VISCOUS: bool = true;
 
+/// Set by the host (gpu::buffers::Buffers::shared_elasticity): every material has the same Young's modulus,
+/// density and moduli, so the neighbour's that the stabilisation terms read are the particle's own (no read of
+/// `flags[j]` and `materials` per pair; `0.5 (E + E) = E` exactly).
+override SHARED_ELASTICITY: bool = false;
+
 /// `H = F - I` of particle `i` from its three rows.
 fn load_h(i: u32) -> mat3x3f {
     return mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
@@ -125,7 +130,10 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             dot(qi2.xyz + qj2.xyz, g) + (qi2.w - qj2.w) * kw.w,
         ) * xj.w;
         if (alpha > 0.0 || viscous) {
-            let mj = materials[flags[j] & FLAG_MATERIAL];
+            var mj = mi;
+            if (!SHARED_ELASTICITY) {
+                mj = materials[flags[j] & FLAG_MATERIAL];
+            }
             let xij0 = xj.xyz - xi.xyz;
             let du = disp[j].xyz - ui.xyz;
             if (alpha > 0.0) {

@@ -13,8 +13,9 @@ pub(super) struct Stabilisation<'a> {
     pub(super) on: bool,
     hourglass: f64,
     viscosity: [f64; 2],
-    /// One material: a pair's mean Young's modulus is the lower particle's, exactly (`0.5 (E + E) = E`).
-    single: bool,
+    /// Every material has the same Young's modulus (one material, or the bars' defect, which differs in its
+    /// hardening only): a pair's mean is the lower particle's, exactly (`0.5 (E + E) = E`).
+    same_youngs: bool,
     youngs: &'a [f64],
     /// Longitudinal wave speed per material at its reference density.
     wave_speed: Vec<f64>,
@@ -27,7 +28,7 @@ impl<'a> Stabilisation<'a> {
             on: hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0),
             hourglass,
             viscosity,
-            single: sc.materials.len() == 1,
+            same_youngs: youngs.iter().all(|&e| e == youngs[0]),
             youngs,
             wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
         }
@@ -51,7 +52,7 @@ impl<'a> Stabilisation<'a> {
         let xij0 = lanes::sub_v(x0j, lanes::splat_v(&ri.x));
         let du = lanes::sub_v(lanes::vectors(u, js), lanes::splat_v(&ri.u));
         let hsum = lanes::add_m(lanes::splat_m(&ri.h), lanes::matrices(h, js));
-        let e = if self.single { L::splat(ri.youngs) } else { L::gather(js, |j| 0.5 * (ri.youngs + self.youngs[sc.material[j] as usize])) };
+        let e = if self.same_youngs { L::splat(ri.youngs) } else { L::gather(js, |j| 0.5 * (ri.youngs + self.youngs[sc.material[j] as usize])) };
         // hourglass_pair(xij0, du, &hsum, 1.0, w, e, alpha): its `0.5 alpha vj` with `vj = 1` is `0.5 alpha`.
         let xij = lanes::add_v(xij0, du);
         let dev = lanes::sub_v(lanes::mat_vec(&hsum, &xij0), lanes::scale_v(du, L::splat(2.0)));
@@ -109,11 +110,16 @@ mod tests {
         let wobble = |i: usize, c: usize| ((i * 7 + c * 13) as f64 * 0.37).sin() * 10f64.powi((i + c) as i32 % 5 - 6);
         let u: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::from_fn(|c, _| wobble(i, c))).collect();
         let h: Vec<Matrix3<f64>> = (0..n).map(|i| Matrix3::from_fn(|r, c| wobble(i + r, c + 3) * 1e4)).collect();
-        let youngs: Vec<f64> = sc.materials.iter().map(|m| m.youngs_modulus()).collect();
-        let stab = Stabilisation::of(&sc, &youngs);
-        assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
-        let mut checked = 0;
+        let shipped: Vec<f64> = sc.materials.iter().map(|m| m.youngs_modulus()).collect();
+        // The bar's two materials (the defect's differs in hardening only) share E: the lanes take the lower
+        // particle's; with the defect's E changed, they gather the pair's mean.
+        let stiffer_defect = vec![shipped[0], 1.1 * shipped[1]];
+        let (mut checked, mut mixed) = (0, 0);
         let x = |j: usize| super::super::v3(&sc.x0[j]);
+        for (youngs, same) in [(&shipped, true), (&stiffer_defect, false)] {
+        let stab = Stabilisation::of(&sc, youngs);
+        assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
+        assert_eq!(stab.same_youngs, same);
         for i in (0..n).step_by(97) {
             let ei = youngs[sc.material[i] as usize];
             let ri = Row { x: x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
@@ -123,13 +129,16 @@ mod tests {
                 let w = L(std::array::from_fn(|k| 0.3 + 0.1 * k as f64));
                 let got = stab.hourglass(&sc, &u, &h, &ri, &lanes_js, w);
                 for (k, &j) in chunk.iter().enumerate() {
-                    let e = if stab.single { ei } else { 0.5 * (ei + youngs[sc.material[j] as usize]) };
+                    let e = 0.5 * (ei + youngs[sc.material[j] as usize]);
                     let want = hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
                     assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j})");
                     checked += 1;
+                    mixed += usize::from(sc.material[i] != sc.material[j]);
                 }
             }
         }
-        assert!(checked > 1000, "{checked} pairs checked");
+        }
+        assert!(checked > 2000 && mixed > 0, "{checked} pairs checked, {mixed} of them across the defect's edge");
+        println!("{checked} pairs checked, {mixed} of them across the defect's edge");
     }
 }

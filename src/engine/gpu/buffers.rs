@@ -80,6 +80,10 @@ pub struct Buffers {
     /// of the step's start, so the velocity update waits for a second dispatch (`integrate`); without it the
     /// force pass's `main` updates the velocities itself.
     pub viscous: bool,
+    /// Whether every material has the same elastic constants and density (the force shader's
+    /// `SHARED_ELASTICITY`; one material, or the bars' defect, which differs in its hardening only): the
+    /// stabilisation terms then take a neighbour's from the particle's own, not from a read per pair.
+    pub shared_elasticity: bool,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -101,6 +105,16 @@ fn with_usage(device: &wgpu::Device, label: &str, bytes: u64, usage: wgpu::Buffe
 pub const NO_WORKGROUPS: [u32; 4] = [0, 1, 1, 0];
 
 impl Buffers {
+    /// What the shaders' override constants are set from.
+    pub fn overrides(&self) -> super::shaders::Overrides {
+        super::shaders::Overrides {
+            neighbours: self.neighbours,
+            f_off_full: self.f_off_full,
+            viscous: self.viscous,
+            shared_elasticity: self.shared_elasticity,
+        }
+    }
+
     /// Creates all buffers and uploads what never changes (reference positions, pairs with `nbr` laid out as
     /// `neighbours` says, which must fit the scene: `NeighbourList::fits`; materials, prescribed
     /// velocities). The evolving state is uploaded by `transfer::upload_state`.
@@ -153,6 +167,7 @@ impl Buffers {
         let d = &gpu.device;
         let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
         let f_off_full = scene.numerics.renormalisation == crate::scene::Renormalisation::Continuous;
+        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         let b = Buffers {
             params: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("params"),
@@ -197,11 +212,14 @@ impl Buffers {
             neighbours,
             f_off_full,
             viscous: scene.numerics.viscosity.iter().any(|&c| c > 0.0),
+            shared_elasticity: mats.iter().all(|m| {
+                let elastic = |m: &GpuMaterial| [m.youngs, m.density, m.bulk, m.shear_modulus];
+                elastic(m) == elastic(&mats[0])
+            }),
             origin,
         };
         let mut up = Uploader::new(gpu);
         up.bytes(&b.params, 0, bytemuck::bytes_of(params));
-        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         up.bytes(&b.materials, 0, bytemuck::cast_slice(&mats));
         let o = b.origin;
         up.items(&b.pos0, scene.len(), |i| {

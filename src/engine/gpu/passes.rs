@@ -32,7 +32,7 @@ impl Program {
     /// The program of `file` with `bindings`; its override constants (the layout of `nbr`) from `b`.
     pub(super) fn new(device: &wgpu::Device, b: &Buffers, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
-        let constants = shaders::overrides(file, b.neighbours, b.f_off_full, b.viscous);
+        let constants = shaders::overrides(file, &b.overrides());
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
         assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
         let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings

@@ -39,19 +39,35 @@ pub const HAS_F_OFF: &str = "HAS_F_OFF";
 /// so whether `integrate` updates the velocities after `main` (else `main` does).
 pub const VISCOUS: &str = "VISCOUS";
 
-/// The override constants of pass `file` (only a shader that declares one may be given it): the layout of
-/// `nbr` (`neighbours`), whether `F_off` is stored (`f_off`) and whether the viscosity is on (`viscous`).
-pub fn overrides(file: &str, neighbours: NeighbourList, f_off: bool, viscous: bool) -> Vec<(&'static str, f64)> {
+/// The override constant of `force.wgsl`: every material has the same elastic constants and density
+/// (gpu::buffers::Buffers::shared_elasticity).
+pub const SHARED_ELASTICITY: &str = "SHARED_ELASTICITY";
+
+/// What the override constants are set from (gpu::buffers::Buffers::overrides).
+pub struct Overrides {
+    /// The layout of `nbr`.
+    pub neighbours: NeighbourList,
+    /// Whether `f_off` holds every particle's `F_off`.
+    pub f_off_full: bool,
+    /// Whether the viscosity is on.
+    pub viscous: bool,
+    /// Whether every material has the same elastic constants and density.
+    pub shared_elasticity: bool,
+}
+
+/// The override constants of pass `file` (only a shader that declares one may be given it).
+pub fn overrides(file: &str, b: &Overrides) -> Vec<(&'static str, f64)> {
     let flag = |b: bool| if b { 1.0 } else { 0.0 };
     let mut out = Vec::new();
     if PAIR_LOOPS.contains(&file) {
-        out.push((NBR_LAYOUT, neighbours.code() as f64));
+        out.push((NBR_LAYOUT, b.neighbours.code() as f64));
     }
     if file == "deformation.wgsl" {
-        out.push((HAS_F_OFF, flag(f_off)));
+        out.push((HAS_F_OFF, flag(b.f_off_full)));
     }
     if file == "force.wgsl" {
-        out.push((VISCOUS, flag(viscous)));
+        out.push((VISCOUS, flag(b.viscous)));
+        out.push((SHARED_ELASTICITY, flag(b.shared_elasticity)));
     }
     out
 }
@@ -110,10 +126,13 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let given = overrides(file, NeighbourList::Packed, true, true);
+            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true };
+            let given = overrides(file, &all);
             assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
-            assert_eq!(source(file).contains(&format!("override {VISCOUS}")), given.iter().any(|c| c.0 == VISCOUS), "{file}");
+            for name in [VISCOUS, SHARED_ELASTICITY] {
+                assert_eq!(source(file).contains(&format!("override {name}")), given.iter().any(|c| c.0 == name), "{file}: {name}");
+            }
         }
     }
 
