@@ -11,6 +11,10 @@
 @group(0) @binding(8) var<storage, read> active_bits: array<u32>;
 @group(0) @binding(9) var<storage, read_write> disp: array<vec4f>;
 
+/// Set by the host (gpu::buffers::Buffers::uniform_mass): every particle has the same mass, so a neighbour's
+/// is the particle's own (no read of `disp[j].w` per pair).
+override UNIFORM_MASS: bool = false;
+
 /// Current density `rho0 / J` of particle `i`, stored by the deformation pass in `hdef[3i].w` (SPEC §2;
 /// mirrors the `rho` closure of CpuEngine::position_pass).
 fn density(i: u32) -> f32 {
@@ -31,6 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     if (eps > 0.0 && (flags[i] & (FLAG_PRESCRIBED | FLAG_FAILED)) == 0u) {
         let xi = pos0[i].xyz;
         let rho_i = density(i);
+        let m_i = disp[i].w;
         var sum = vec3f(0.0);
         for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
             if (!bit_set(active_bits[k >> 5u], k)) {
@@ -39,7 +44,11 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             let j = neighbour(i, k);
             let w = kernel_value(xi - pos0[j].xyz, params.inv_h, params.w_norm);
             // m_j = disp[j].w: only the xyz components of disp are written below, so this read is race free.
-            sum += (vel[j].xyz - vi) * (disp[j].w / (0.5 * (rho_i + density(j))) * w);
+            var m_j = m_i;
+            if (!UNIFORM_MASS) {
+                m_j = disp[j].w;
+            }
+            sum += (vel[j].xyz - vi) * (m_j / (0.5 * (rho_i + density(j))) * w);
         }
         vhat += sum * (eps * kern[4u * i + 3u].x);
     }

@@ -181,7 +181,11 @@ fn run_both(gpu: &mut GpuEngine, cpu: &mut CpuEngine, st: &State, pass: Pass) ->
 }
 
 fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
-    let scene = bar_scene(mode, hourglass, viscosity);
+    compare_passes_on(bar_scene(mode, hourglass, viscosity), mode, hourglass, viscosity);
+}
+
+/// [`compare_passes`] on `scene`, built with `mode`, `hourglass` and `viscosity`.
+fn compare_passes_on(scene: Arc<Scene>, mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
     let Some(mut gpu) = gpu_engine(&scene) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
     let st = shared_state(&scene);
@@ -268,11 +272,13 @@ fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
     r.check("force: acc", rel_diff(&g.acc, &c.acc), TOL);
     r.check("force: v", rel_diff(&g.v, &c.v), TOL);
     r.check("force: wext", rel_diff(&scalar(&g.wext), &scalar(&c.wext)), TOL);
-    r.info("force: dv", rel_diff(&change(&g.v, &st.v), &change(&c.v, &st.v)));
+    // The changes over the pass, which the loaded totals would otherwise hide (measured 6e-7 to 4e-6 for `dv`,
+    // 8e-6 to 9e-6 for `du`; an XSPH weight with the wrong mass gives `du` 3e-3 while `u` stays at 2e-5).
+    r.check("force: dv", rel_diff(&change(&g.v, &st.v), &change(&c.v, &st.v)), TOL);
 
     let (g, c) = run_both(&mut gpu, &mut cpu, &st, Pass::Position);
     r.check("position: u", rel_diff(&g.u, &c.u), TOL);
-    r.info("position: du", rel_diff(&change(&g.u, &st.u), &change(&c.u, &st.u)));
+    r.check("position: du", rel_diff(&change(&g.u, &st.u), &change(&c.u, &st.u)), TOL);
     r.finish();
 }
 
@@ -295,6 +301,21 @@ fn passes_match_with_hourglass() {
 #[test]
 fn passes_match_with_viscosity() {
     compare_passes(KernelMode::Corrected, 1.0, [1.0, 2.0]);
+}
+
+/// The pair terms' general paths: the defect's shear modulus changed (so its Young's modulus and wave speed
+/// differ from the bar's: the gpu's `SHARED_ELASTICITY` and the cpu's `same_youngs` are off) and the masses
+/// unequal (the gpu's `UNIFORM_MASS` and the cpu's shared XSPH weight are off), with hourglass and viscosity.
+#[test]
+fn passes_match_with_unequal_masses_and_moduli() {
+    let (hourglass, viscosity) = (1.0, [1.0, 2.0]);
+    let mut scene = Scene::clone(&bar_scene(KernelMode::Corrected, hourglass, viscosity));
+    assert_eq!(scene.materials.len(), 2, "the bar and its defect");
+    scene.materials[1].shear_modulus *= 1.25;
+    for (i, m) in scene.mass.iter_mut().enumerate() {
+        *m *= 1.0 + 0.1 * ((i * 7919 % 13) as f64 / 12.0 - 0.5);
+    }
+    compare_passes_on(Arc::new(scene), KernelMode::Corrected, hourglass, viscosity);
 }
 
 /// A load followed by a snapshot gives back the state to f32 precision.

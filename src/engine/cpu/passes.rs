@@ -233,6 +233,9 @@ impl CpuEngine {
                 .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(fd[i][0] - Matrix3::identity()))))
                 .collect();
             sums.resize(sc.len(), Vector3::zeros());
+            // Equal masses (the shipped layouts'): the pair's two weights, `m_j / rho_ij Wt` in i's sum and
+            // `m_i / rho_ij Wt` in j's, are one.
+            let uniform_mass = sc.mass.iter().all(|&m| m == sc.mass[0]);
             self.half.run(&mut sums, |acc, block| {
                 let mut rows = Rows::default();
                 for i in block {
@@ -241,11 +244,12 @@ impl CpuEngine {
                     for p in topo.half_pairs(i, &mut rows) {
                         let dv = v[p.j] - vi;
                         let rho_ij = 0.5 * (rhoi + rho[p.j]);
+                        let in_j = mi / rho_ij * p.w;
                         if p.to_i {
-                            sum += dv * (sc.mass[p.j] / rho_ij * p.w);
+                            sum += dv * if uniform_mass { in_j } else { sc.mass[p.j] / rho_ij * p.w };
                         }
                         if p.to_j {
-                            *acc.at(p.j) -= dv * (mi / rho_ij * p.w);
+                            *acc.at(p.j) -= dv * in_j;
                         }
                     }
                     *acc.at(i) += sum;

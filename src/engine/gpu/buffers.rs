@@ -84,6 +84,9 @@ pub struct Buffers {
     /// `SHARED_ELASTICITY`; one material, or the bars' defect, which differs in its hardening only): the
     /// stabilisation terms then take a neighbour's from the particle's own, not from a read per pair.
     pub shared_elasticity: bool,
+    /// Whether every particle has the same mass (the position shader's `UNIFORM_MASS`; the shipped layouts'
+    /// masses are equal): XSPH then takes the neighbour's mass from the particle's own.
+    pub uniform_mass: bool,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -112,6 +115,7 @@ impl Buffers {
             f_off_full: self.f_off_full,
             viscous: self.viscous,
             shared_elasticity: self.shared_elasticity,
+            uniform_mass: self.uniform_mass,
         }
     }
 
@@ -216,6 +220,7 @@ impl Buffers {
                 let elastic = |m: &GpuMaterial| [m.youngs, m.density, m.bulk, m.shear_modulus];
                 elastic(m) == elastic(&mats[0])
             }),
+            uniform_mass: scene.mass.iter().all(|&m| m as f32 == scene.mass[0] as f32),
             origin,
         };
         let mut up = Uploader::new(gpu);

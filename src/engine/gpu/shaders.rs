@@ -43,6 +43,10 @@ pub const VISCOUS: &str = "VISCOUS";
 /// (gpu::buffers::Buffers::shared_elasticity).
 pub const SHARED_ELASTICITY: &str = "SHARED_ELASTICITY";
 
+/// The override constant of `position.wgsl`: every particle has the same mass
+/// (gpu::buffers::Buffers::uniform_mass).
+pub const UNIFORM_MASS: &str = "UNIFORM_MASS";
+
 /// What the override constants are set from (gpu::buffers::Buffers::overrides).
 pub struct Overrides {
     /// The layout of `nbr`.
@@ -53,6 +57,8 @@ pub struct Overrides {
     pub viscous: bool,
     /// Whether every material has the same elastic constants and density.
     pub shared_elasticity: bool,
+    /// Whether every particle has the same mass.
+    pub uniform_mass: bool,
 }
 
 /// The override constants of pass `file` (only a shader that declares one may be given it).
@@ -68,6 +74,9 @@ pub fn overrides(file: &str, b: &Overrides) -> Vec<(&'static str, f64)> {
     if file == "force.wgsl" {
         out.push((VISCOUS, flag(b.viscous)));
         out.push((SHARED_ELASTICITY, flag(b.shared_elasticity)));
+    }
+    if file == "position.wgsl" {
+        out.push((UNIFORM_MASS, flag(b.uniform_mass)));
     }
     out
 }
@@ -126,11 +135,11 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true };
+            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true, uniform_mass: true };
             let given = overrides(file, &all);
             assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
-            for name in [VISCOUS, SHARED_ELASTICITY] {
+            for name in [VISCOUS, SHARED_ELASTICITY, UNIFORM_MASS] {
                 assert_eq!(source(file).contains(&format!("override {name}")), given.iter().any(|c| c.0 == name), "{file}: {name}");
             }
         }
