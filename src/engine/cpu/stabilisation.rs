@@ -117,26 +117,26 @@ mod tests {
         let (mut checked, mut mixed) = (0, 0);
         let x = |j: usize| super::super::v3(&sc.x0[j]);
         for (youngs, same) in [(&shipped, true), (&stiffer_defect, false)] {
-        let stab = Stabilisation::of(&sc, youngs);
-        assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
-        assert_eq!(stab.same_youngs, same);
-        for i in (0..n).step_by(97) {
-            let ei = youngs[sc.material[i] as usize];
-            let ri = Row { x: x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
-            let js: Vec<usize> = sc.pairs.row(i).map(|(_, j)| j).collect();
-            for chunk in js.chunks(LANES) {
-                let lanes_js: [usize; LANES] = std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)]);
-                let w = L(std::array::from_fn(|k| 0.3 + 0.1 * k as f64));
-                let got = stab.hourglass(&sc, &u, &h, &ri, &lanes_js, w);
-                for (k, &j) in chunk.iter().enumerate() {
-                    let e = 0.5 * (ei + youngs[sc.material[j] as usize]);
-                    let want = hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
-                    assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j})");
-                    checked += 1;
-                    mixed += usize::from(sc.material[i] != sc.material[j]);
+            let stab = Stabilisation::of(&sc, youngs);
+            assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
+            assert_eq!(stab.same_youngs, same);
+            for i in (0..n).step_by(97) {
+                let ei = youngs[sc.material[i] as usize];
+                let ri = Row { x: x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
+                let js: Vec<usize> = sc.pairs.row(i).map(|(_, j)| j).collect();
+                for chunk in js.chunks(LANES) {
+                    let lanes_js: [usize; LANES] = std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)]);
+                    let w = L(std::array::from_fn(|k| 0.3 + 0.1 * k as f64));
+                    let got = stab.hourglass(&sc, &u, &h, &ri, &lanes_js, w);
+                    for (k, &j) in chunk.iter().enumerate() {
+                        let e = 0.5 * (ei + youngs[sc.material[j] as usize]);
+                        let want = hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
+                        assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j})");
+                        checked += 1;
+                        mixed += usize::from(sc.material[i] != sc.material[j]);
+                    }
                 }
             }
-        }
         }
         assert!(checked > 2000 && mixed > 0, "{checked} pairs checked, {mixed} of them across the defect's edge");
         println!("{checked} pairs checked, {mixed} of them across the defect's edge");

@@ -29,7 +29,7 @@ pub(super) struct Program {
 }
 
 impl Program {
-    /// The program of `file` with `bindings`; its override constants (the layout of `nbr`) from `b`.
+    /// The program of `file` with `bindings`; its override constants from `b` (`Buffers::overrides`).
     pub(super) fn new(device: &wgpu::Device, b: &Buffers, file: &'static str, bindings: &[(Access, &wgpu::Buffer)]) -> Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
         let constants = shaders::overrides(file, &b.overrides());
