@@ -38,6 +38,8 @@ pub struct CpuEngine {
     order: Option<order::Order>,
     /// Young's modulus per material (hourglass control).
     youngs: Vec<f64>,
+    /// Every particle has the same mass (the shipped layouts'): XSPH forms one weight a pair for both ends.
+    uniform_mass: bool,
     spline: Spline,
     /// Each reference pair once, with the parallel schedule of the neighbour loops.
     half: HalfPairs,
@@ -120,6 +122,7 @@ impl CpuEngine {
             cache: PairKernels::build(&scene, &half, spline),
             half,
             youngs,
+            uniform_mass: scene.mass.iter().all(|&m| m == scene.mass[0]),
             spline,
             step: 0,
             time: 0.0,

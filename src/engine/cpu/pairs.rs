@@ -1,9 +1,6 @@
 //! How the cpu engine visits the active pairs: half pairs (each pair once, for both particles) with the
 //! pair kernels cached once (total Lagrangian), or evaluated on the fly row by row where they do not fit.
 
-use std::iter::Zip;
-use std::slice;
-
 use nalgebra::Vector3;
 
 use super::schedule::{HalfPairs, TO_I, TO_J};
@@ -96,23 +93,20 @@ impl Topology<'_> {
         self.active[k >> 5] >> (k & 31) & 1 == 1
     }
 
-    /// The half pairs of `i` with an active end, with their kernels. `rows` is scratch space for the
-    /// on-the-fly kernel (evaluating a whole row at once lets the arithmetic vectorise). An iterator, not a
-    /// callback, so that each pass's loop body and accumulators stay in one function (and in registers).
+    /// The half pairs of `i` with an active end, with their kernels: [`Topology::row_slices`] one pair at a
+    /// time. `rows` is scratch space for the on-the-fly kernel. An iterator, not a callback, so that each
+    /// pass's loop body and accumulators stay in one function (and in registers).
     #[inline(always)]
-    pub(super) fn half_pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> HalfIter<'s> {
-        let range = self.half.range(i);
-        let js = self.half.js(i);
-        let fly = self.cache.is_none();
-        if fly {
-            self.fill(i, rows);
-        }
-        // The cached row as zipped slices: no bounds check per pair.
-        let cached = self.cache.as_ref().filter(|_| !fly).map(|c| {
-            let r = range.clone();
-            js.iter().zip(&self.half_active[r.clone()]).zip(&c.w[r.clone()]).zip(&c.g[r])
-        });
-        HalfIter { cached, rows, r: 0 }
+    pub(super) fn half_pairs<'s>(&'s self, i: usize, rows: &'s mut Rows) -> impl Iterator<Item = HalfPair> + 's {
+        let row = self.row_slices(i, rows);
+        // Zipped slices: no bounds check per pair.
+        row.j.iter().zip(row.a).zip(row.w).zip(row.g).filter(|(((_, &a), _), _)| a != 0).map(|(((&j, &a), &w), &g)| HalfPair {
+            j: j as usize,
+            to_i: a & TO_I != 0,
+            to_j: a & TO_J != 0,
+            w,
+            g,
+        })
     }
 
     /// The half pairs of `i` as parallel slices (upper particle, activity, `Wt`, `gradWt`): the cached row
@@ -161,37 +155,6 @@ impl Topology<'_> {
         let (mut w, mut g) = (vec![0.0; d.len()], vec![Vector3::zeros(); d.len()]);
         self.spline.rows(&d, &mut w, &mut g);
         js.into_iter().zip(w).zip(g).map(|((j, w), g)| (j, w, g)).collect()
-    }
-}
-
-/// The iterator of [`Topology::half_pairs`]: over the cache's half pairs, or over the row evaluated on the fly.
-pub(super) struct HalfIter<'a> {
-    /// The cache's row (`j`, activity, `Wt`, `gradWt`); `None` on the fly.
-    cached: Option<CachedRow<'a>>,
-    /// The row evaluated on the fly, and the next of its pairs.
-    rows: &'a Rows,
-    r: usize,
-}
-
-type CachedRow<'a> = Zip<Zip<Zip<slice::Iter<'a, u32>, slice::Iter<'a, u8>>, slice::Iter<'a, f64>>, slice::Iter<'a, Vector3<f64>>>;
-
-impl Iterator for HalfIter<'_> {
-    type Item = HalfPair;
-
-    #[inline(always)]
-    fn next(&mut self) -> Option<HalfPair> {
-        if let Some(row) = &mut self.cached {
-            for (((&j, &a), &w), &g) in row.by_ref() {
-                if a != 0 {
-                    return Some(HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w, g });
-                }
-            }
-        } else if let (Some(&j), Some(&a)) = (self.rows.j.get(self.r), self.rows.a.get(self.r)) {
-            let p = HalfPair { j: j as usize, to_i: a & TO_I != 0, to_j: a & TO_J != 0, w: self.rows.w[self.r], g: self.rows.g[self.r] };
-            self.r += 1;
-            return Some(p);
-        }
-        None
     }
 }
 

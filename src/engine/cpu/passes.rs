@@ -233,9 +233,9 @@ impl CpuEngine {
                 .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(fd[i][0] - Matrix3::identity()))))
                 .collect();
             sums.resize(sc.len(), Vector3::zeros());
-            // Equal masses (the shipped layouts'): the pair's two weights, `m_j / rho_ij Wt` in i's sum and
-            // `m_i / rho_ij Wt` in j's, are one.
-            let uniform_mass = sc.mass.iter().all(|&m| m == sc.mass[0]);
+            // Equal masses (`CpuEngine::uniform_mass`): the pair's two weights, `m_j / rho_ij Wt` in i's sum
+            // and `m_i / rho_ij Wt` in j's, are one.
+            let uniform_mass = self.uniform_mass;
             self.half.run(&mut sums, |acc, block| {
                 let mut rows = Rows::default();
                 for i in block {
@@ -289,7 +289,7 @@ impl BlockLoop for ForceLoop<'_> {
 
     #[inline(always)]
     fn block(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, block: Range<usize>) {
-        let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, .. } = *self;
+        let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, with_w } = *self;
         let mut rows = Rows::default();
         for i in block {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
@@ -329,7 +329,7 @@ impl BlockLoop for ForceLoop<'_> {
                     let (a, gw) = (row.a[start + k], row.g[start + k]);
                     // The internal force, one pair at a time (its few operations a pair gain nothing in
                     // lanes, measured); antisymmetric in the raw gradient: the term of `(j, i)` is `-t`.
-                    let t = if self.with_w { (qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * row.w[start + k] } else { (qmi + q_mat[j]) * gw };
+                    let t = if with_w { (qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * row.w[start + k] } else { (qmi + q_mat[j]) * gw };
                     if a & TO_I != 0 {
                         force += t * volj.0[k];
                         fstab += lanes::lane(&s_j, k);
