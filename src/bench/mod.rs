@@ -162,7 +162,7 @@ fn toggled(scene: &Scene, term: &str) -> (Scene, Pass, bool) {
             (s, Pass::Force, on)
         }
         _ => {
-            let on = n.viscosity.iter().any(|&x| x > 0.0);
+            let on = n.viscosity_on();
             n.viscosity = if on { [0.0, 0.0] } else { [1.0, 2.0] };
             (s, Pass::Force, on)
         }

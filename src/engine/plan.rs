@@ -45,7 +45,7 @@ impl PassPlan {
             ("fracture", fracture),
             ("force", None),
             ("hourglass", (n.hourglass <= 0.0).then(|| "hourglass off (numerics.hourglass = 0)".to_string())),
-            ("viscosity", n.viscosity.iter().all(|&x| x <= 0.0).then(|| "viscosity off (numerics.viscosity_alpha = viscosity_beta = 0)".to_string())),
+            ("viscosity", (!n.viscosity_on()).then(|| "viscosity off (numerics.viscosity_alpha = viscosity_beta = 0)".to_string())),
             ("position", None),
             ("xsph", (n.xsph_eps <= 0.0).then(|| "xsph_eps = 0".to_string())),
         ];

@@ -56,6 +56,13 @@ pub struct Numerics {
     pub cone_diameter: f64,
 }
 
+impl Numerics {
+    /// Whether the Monaghan viscosity is on (either coefficient positive).
+    pub fn viscosity_on(&self) -> bool {
+        self.viscosity.iter().any(|&x| x > 0.0)
+    }
+}
+
 /// Config `numerics.renormalisation` (SPEC §12): after pair removal changes a particle's kernel, `F` is
 /// either recomputed from the total displacement with the new kernel (`recompute`: `F`, `J` and the pressure
 /// jump), or kept continuous (`continuous`): the jump `H_old - H_new` at the renormalisation is added to a

@@ -25,7 +25,7 @@ impl<'a> Stabilisation<'a> {
     pub(super) fn of(sc: &Scene, youngs: &'a [f64]) -> Self {
         let (hourglass, viscosity) = (sc.numerics.hourglass, sc.numerics.viscosity);
         Stabilisation {
-            on: hourglass > 0.0 || viscosity.iter().any(|&x| x > 0.0),
+            on: hourglass > 0.0 || sc.numerics.viscosity_on(),
             hourglass,
             viscosity,
             same_youngs: youngs.iter().all(|&e| e == youngs[0]),

@@ -215,7 +215,7 @@ impl Buffers {
             body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
             neighbours,
             f_off_full,
-            viscous: scene.numerics.viscosity.iter().any(|&c| c > 0.0),
+            viscous: scene.numerics.viscosity_on(),
             shared_elasticity: mats.iter().all(|m| {
                 let elastic = |m: &GpuMaterial| [m.youngs, m.density, m.bulk, m.shear_modulus];
                 elastic(m) == elastic(&mats[0])
