@@ -148,9 +148,9 @@ fn kernel_sums_self(vi: f32, w_norm: f32) -> KernelSums {
     return KernelSums(vi * w_norm, vec3f(0.0), mat3x3f(), 0u);
 }
 
-/// Adds active neighbour `j`, `xij = X_i - X_j`, volume `vj` (mirrors KernelSums::add).
-fn kernel_sums_add(acc: KernelSums, xij: vec3f, vj: f32, inv_h: f32, w_norm: f32) -> KernelSums {
-    let kw = kernel_pair(xij, inv_h, w_norm);
+/// Adds active neighbour `j`, `xij = X_i - X_j`, volume `vj`, `kw = kernel_pair(xij, ..)` (mirrors
+/// KernelSums::add).
+fn kernel_sums_add(acc: KernelSums, xij: vec3f, vj: f32, kw: vec4f) -> KernelSums {
     return KernelSums(acc.s + vj * kw.w, acc.grad_s + vj * kw.xyz, acc.g + outer(-xij * vj, kw.xyz), acc.count + 1u);
 }
 

@@ -1,5 +1,6 @@
-// kernel_of.wgsl: appended to kernel.wgsl and renormalise.wgsl, which both declare `params`, `pos0`,
-// `offsets`, `nbr`, `active_bits` and a writable `kern`.
+// kernel_of.wgsl: appended to kernel.wgsl (which calls `kernel_of`) and renormalise.wgsl (which forms the
+// sums in its own loop and calls `store_kernel`); both declare `params`, `pos0`, `offsets`, `nbr`,
+// `active_bits` and a writable `kern`.
 
 /// The kernel normalisation of particle `i` from its active pairs, stored in its four `kern` rows; returns
 /// them (SPEC §1; mirrors CpuEngine::kernel_of with physics::kernel::{KernelSums::add, correction}).
@@ -11,8 +12,14 @@ fn kernel_of(i: u32) -> array<vec4f, 4> {
             continue;
         }
         let xj = pos0[neighbour(i, k)];
-        acc = kernel_sums_add(acc, xi.xyz - xj.xyz, xj.w, params.inv_h, params.w_norm);
+        let xij = xi.xyz - xj.xyz;
+        acc = kernel_sums_add(acc, xij, xj.w, kernel_pair(xij, params.inv_h, params.w_norm));
     }
+    return store_kernel(i, acc);
+}
+
+/// The `kern` rows of particle `i` from its sums (`kernel_rows`), stored; returns them.
+fn store_kernel(i: u32, acc: KernelSums) -> array<vec4f, 4> {
     let rows = kernel_rows(acc, params.kernel_mode);
     kern[4u * i] = rows[0];
     kern[4u * i + 1u] = rows[1];

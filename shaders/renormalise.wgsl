@@ -18,11 +18,22 @@
 /// `F_off` (3 rows per particle, deformation.wgsl), written here when renormalisation is continuous.
 @group(0) @binding(13) var<storage, read_write> f_off: array<vec4f>;
 
-/// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` over the active pairs with the kernel rows `kr` (deformation.wgsl's
-/// sum for `u`; CpuEngine::displacement_gradient).
-fn displacement_gradient(i: u32, kr: array<vec4f, 4>) -> mat3x3f {
-    let xi = pos0[i].xyz;
+/// What the renormalisation of one particle gives: its new `kern` rows and `H_i` with them.
+struct Renormalised {
+    rows: array<vec4f, 4>,
+    h: mat3x3f,
+}
+
+/// `kernel_of(i)` (kernel_of.wgsl: the new `kern` rows from the active pairs, stored) and, where `with_h`,
+/// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` with those rows (deformation.wgsl's sum for `u`;
+/// CpuEngine::displacement_gradient), in one loop over the pairs. One loop, not kernel_of's and a second:
+/// besides reading the pairs once, it is what gives the right `H` on Mesa 22.3.6's llvmpipe GL driver, where
+/// a second loop over the same pairs in one invocation saw none of them active for the particles whose
+/// pairs the prune had just removed (README "Known limits").
+fn renormalised(i: u32, with_h: bool) -> Renormalised {
+    let xi = pos0[i];
     let ui = disp[i].xyz;
+    var acc = kernel_sums_self(xi.w, params.w_norm);
     var a = mat3x3f();
     var b = vec3f(0.0);
     for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
@@ -31,13 +42,18 @@ fn displacement_gradient(i: u32, kr: array<vec4f, 4>) -> mat3x3f {
         }
         let j = neighbour(i, k);
         let xj = pos0[j];
-        let kw = kernel_pair(xi - xj.xyz, params.inv_h, params.w_norm);
-        let du = (disp[j].xyz - ui) * xj.w;
-        a += outer(du, kw.xyz);
-        b += du * kw.w;
+        let xij = xi.xyz - xj.xyz;
+        let kw = kernel_pair(xij, params.inv_h, params.w_norm);
+        acc = kernel_sums_add(acc, xij, xj.w, kw);
+        if (with_h) {
+            let du = (disp[j].xyz - ui) * xj.w;
+            a += outer(du, kw.xyz);
+            b += du * kw.w;
+        }
     }
+    let kr = store_kernel(i, acc);
     let l = mat_rows(kr[0].xyz, kr[1].xyz, kr[2].xyz);
-    return a * transpose(l) + outer(b, vec3f(kr[0].w, kr[1].w, kr[2].w));
+    return Renormalised(kr, a * transpose(l) + outer(b, vec3f(kr[0].w, kr[1].w, kr[2].w)));
 }
 
 @compute @workgroup_size(64)
@@ -47,15 +63,18 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
         return;
     }
     let i = touch_list[1u + t];
-    // The kernel pass for particle i (kernel_of.wgsl; CpuEngine::kernel_of).
-    let kr = kernel_of(i);
+    // F stays continuous (SPEC §12; CpuEngine::fracture_pass) for the particles that have not failed.
+    let continuous = (params.model & MODEL_CONTINUOUS_F) != 0u && (flags[i] & FLAG_FAILED) == 0u;
+    // The kernel pass for particle i (CpuEngine::kernel_of), with H_new where F stays continuous.
+    let r = renormalised(i, continuous);
+    let kr = r.rows;
     // Q = P L, q = P c with the new kernel (stress.wgsl's store_q; CpuEngine::stress_products).
     var q = array<vec4f, 3>(vec4f(0.0), vec4f(0.0), vec4f(0.0));
     let h = mat_rows(hdef[3u * i].xyz, hdef[3u * i + 1u].xyz, hdef[3u * i + 2u].xyz);
-    if ((params.model & MODEL_CONTINUOUS_F) != 0u && (flags[i] & FLAG_FAILED) == 0u) {
-        // F stays continuous (SPEC §12; CpuEngine::fracture_pass): `hdef - F_off` is H_old (this step's
-        // deformation pass, old kernel, current u), so F_off becomes `hdef - H_new`.
-        let dh = h - displacement_gradient(i, kr);
+    if (continuous) {
+        // `hdef - F_off` is H_old (this step's deformation pass, old kernel, current u), so F_off becomes
+        // `hdef - H_new`.
+        let dh = h - r.h;
         f_off[3u * i] = vec4f(row(dh, 0u), 0.0);
         f_off[3u * i + 1u] = vec4f(row(dh, 1u), 0.0);
         f_off[3u * i + 2u] = vec4f(row(dh, 2u), 0.0);

@@ -4,7 +4,8 @@
 //! `WGPU_BACKEND=gl`. The child asserts that its adapter is a GL one and compares the gpu engine with the cpu
 //! engine on the bar (every pass of a bar step, hourglass and XSPH on) and on a coarse ring (the loading
 //! pass: circuit, EM force, Joule heating), with the tolerances of `equivalence.rs` and
-//! `equivalence_ring.rs`. Without a GL adapter the child skips, or fails where `RINGSPH_REQUIRE_GPU=1`.
+//! `equivalence_ring.rs`, and on a coarse ring where particles fail (the outcome: fragments, failed
+//! particles). Without a GL adapter the child skips, or fails where `RINGSPH_REQUIRE_GPU=1`.
 
 mod common;
 
@@ -57,5 +58,18 @@ fn gpu_engine_on_gl_matches_cpu() {
         r.check(&format!("8kv at 0.25 mm, 200 steps: {name}"), figure, common::series_tolerance(&cpu, &name, 1e-3));
     }
     r.finish();
+    // Failures with `F` kept continuous across the renormalisation (the default numerics): a coarse 5 kV
+    // ring whose damage law is fast enough that ~340 particles fail in bursts by 12 us. Before the
+    // renormalisation took its kernel and its displacement gradient in one loop (renormalise.wgsl), GL runs
+    // of it gave 2,051-2,494 failed particles and 4-9 fragments, different ones run to run (four runs); measured now:
+    // cpu 341 failed, 16 fragments; GL and lavapipe 340, 16.
+    let sets = ["ring.dx=0.25 mm", "time.end=12 us", "output.interval=1 us", "damage.S=0.001 MPa", "damage.ep_threshold=0", "damage.weibull_mean=0.1", "damage.weibull_sd=0.1"];
+    let cpu = common::run_case("5kv", &sets, EngineKind::Cpu, None, "gl-fail-cpu");
+    let gl = common::run_case("5kv", &sets, EngineKind::Gpu, None, "gl-fail-gpu");
+    let (c, g) = (&cpu.summary, &gl.summary);
+    println!("5kv at 0.25 mm with fast damage: cpu {} failed, {} fragments; GL {} failed, {} fragments", c.failed_particles, c.fragments, g.failed_particles, g.fragments);
+    assert!(c.failed_particles > 100, "the run should fail many particles: {}", c.failed_particles);
+    assert_eq!(c.fragments, g.fragments, "fragments, cpu against GL");
+    assert!((c.failed_particles as f64 - g.failed_particles as f64).abs() <= 0.02 * c.failed_particles as f64, "failed particles: cpu {}, GL {}", c.failed_particles, g.failed_particles);
     println!("{RAN_ON_GL} {adapter}");
 }
