@@ -24,12 +24,12 @@ struct Renormalised {
     h: mat3x3f,
 }
 
-/// `kernel_of(i)` (kernel_of.wgsl: the new `kern` rows from the active pairs, stored) and, where `with_h`,
-/// `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` with those rows (deformation.wgsl's sum for `u`;
-/// CpuEngine::displacement_gradient), in one loop over the pairs. One loop, not kernel_of's and a second:
-/// besides reading the pairs once, it is what gives the right `H` on Mesa 22.3.6's llvmpipe GL driver, where
-/// a second loop over the same pairs in one invocation saw none of them active for the particles whose
-/// pairs the prune had just removed (README "Known limits").
+/// What `kernel_of(i)` does (kernel_of.wgsl: the new `kern` rows from the active pairs, stored by
+/// `store_kernel`) and, where `with_h`, `H_i = sum_j V_j (u_j - u_i) (x) gW_ij` with those rows
+/// (deformation.wgsl's sum for `u`; CpuEngine::displacement_gradient), in one loop over the pairs. One loop,
+/// not kernel_of's and a second: besides reading the pairs once, it is what gives the right `H` on Mesa
+/// 22.3.6's llvmpipe GL driver, where a second loop over the same pairs in one invocation added nothing for
+/// the particles whose pairs the prune had just removed (README "Known limits").
 fn renormalised(i: u32, with_h: bool) -> Renormalised {
     let xi = pos0[i];
     let ui = disp[i].xyz;

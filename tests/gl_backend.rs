@@ -60,9 +60,11 @@ fn gpu_engine_on_gl_matches_cpu() {
     r.finish();
     // Failures with `F` kept continuous across the renormalisation (the default numerics): a coarse 5 kV
     // ring whose damage law is fast enough that ~340 particles fail in bursts by 12 us. Before the
-    // renormalisation took its kernel and its displacement gradient in one loop (renormalise.wgsl), GL runs
-    // of it gave 2,051-2,494 failed particles and 4-9 fragments, different ones run to run (four runs); measured now:
-    // cpu 341 failed, 16 fragments; GL and lavapipe 340, 16.
+    // renormalisation took its kernel and its displacement gradient in one loop (renormalise.wgsl), GL
+    // runs of it gave 2,051-2,494 failed particles and 4-9 fragments, different ones run to run (four
+    // runs). Measured now: cpu 341 failed, 16 fragments; GL and lavapipe 340, 16. The outcome is not
+    // fragile: with `damage.S` 1% off either way the cpu engine gives 16 fragments, 340-343 failed, and
+    // with `numerics.xsph_eps` moved by 2e-6 both engines give 16 and 340-341.
     let sets = ["ring.dx=0.25 mm", "time.end=12 us", "output.interval=1 us", "damage.S=0.001 MPa", "damage.ep_threshold=0", "damage.weibull_mean=0.1", "damage.weibull_sd=0.1"];
     let cpu = common::run_case("5kv", &sets, EngineKind::Cpu, None, "gl-fail-cpu");
     let gl = common::run_case("5kv", &sets, EngineKind::Gpu, None, "gl-fail-gpu");
