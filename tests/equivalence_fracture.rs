@@ -358,8 +358,7 @@ fn bar_5k_breaks_alike_on_both_engines() {
     // row, 5 fragments on both. The outcome agrees: the same fragments, failed particles within 2%.
     let worst_rows = fc.iter().zip(&fg).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("failed particles: cpu {} gpu {}; largest difference in a row {worst_rows}; fragments {} / {}", c.failed_particles, g.failed_particles, c.fragments, g.fragments);
-    assert_eq!(c.fragments, g.fragments);
-    assert!((c.failed_particles as f64 - g.failed_particles as f64).abs() <= 0.02 * c.failed_particles as f64);
+    common::assert_same_breakup(c, g);
 }
 
 /// The device's neighbour list shared (the host's shared rows, what the bars get), packed (16-bit offsets

@@ -71,7 +71,6 @@ fn gpu_engine_on_gl_matches_cpu() {
     let (c, g) = (&cpu.summary, &gl.summary);
     println!("5kv at 0.25 mm with fast damage: cpu {} failed, {} fragments; GL {} failed, {} fragments", c.failed_particles, c.fragments, g.failed_particles, g.fragments);
     assert!(c.failed_particles > 100, "the run should fail many particles: {}", c.failed_particles);
-    assert_eq!(c.fragments, g.fragments, "fragments, cpu against GL");
-    assert!((c.failed_particles as f64 - g.failed_particles as f64).abs() <= 0.02 * c.failed_particles as f64, "failed particles: cpu {}, GL {}", c.failed_particles, g.failed_particles);
+    common::assert_same_breakup(c, g);
     println!("{RAN_ON_GL} {adapter}");
 }

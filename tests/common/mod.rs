@@ -178,6 +178,14 @@ pub fn series_tolerance(cpu: &RunOutput, name: &str, tol: f64) -> f64 {
     tol + f32::EPSILON as f64 / largest
 }
 
+/// The same break-up from a gpu run as from the cpu's, where which particle fails in which step is decided
+/// in f32 against f64 near `D = D_c`: the same fragments, and failed particles within 2% of the cpu's.
+pub fn assert_same_breakup(cpu: &ringsph::output::Summary, gpu: &ringsph::output::Summary) {
+    assert_eq!(cpu.fragments, gpu.fragments, "fragments: cpu {}, gpu {}", cpu.fragments, gpu.fragments);
+    let (c, g) = (cpu.failed_particles as f64, gpu.failed_particles as f64);
+    assert!((c - g).abs() <= 0.02 * c, "failed particles: cpu {c}, gpu {g} (limit 2%)");
+}
+
 /// Total linear momentum `sum m v` of a state.
 pub fn momentum(scene: &Scene, st: &ringsph::engine::State) -> [f64; 3] {
     let mut p = [0.0; 3];
