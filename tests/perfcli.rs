@@ -161,7 +161,7 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         let fields = [
             "adapter", "threads", "particles", "pairs", "particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step",
             "copy_bandwidth_bytes_per_s", "bandwidth_fraction", "pass_ms", "passes_run", "passes_skipped", "term_costs",
-            "peak_host_bytes", "device_bytes", "engine_choice", "from_time_s",
+            "peak_host_bytes", "device_bytes", "engine_choice", "from_time_s", "step_ms_spread",
         ];
         for f in fields {
             assert!(r.get(f).is_some(), "{e}: no {f}");
@@ -171,6 +171,14 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         for f in ["particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step", "copy_bandwidth_bytes_per_s", "peak_host_bytes"] {
             assert!(r[f].as_f64().unwrap() > 0.0, "{e}: {f} = {}", r[f]);
         }
+        // The 4 timed steps in 4 runs of one step each: the ms per step of each run, and its spread.
+        let sp = &r["step_ms_spread"];
+        let (lo, mid, hi) = (sp["min_ms"].as_f64().unwrap(), sp["median_ms"].as_f64().unwrap(), sp["max_ms"].as_f64().unwrap());
+        assert_eq!(sp["chunks"], 4, "{e}: {sp}");
+        assert!(0.0 < lo && lo <= mid && mid <= hi, "{e}: {sp}");
+        let mean = 1e3 * r["wall_s"].as_f64().unwrap() / 4.0;
+        // The whole timed span also holds the clock reads between the runs (well under 1% of a step).
+        assert!(lo <= mean && mean <= hi * 1.01, "{e}: mean {mean} ms outside {sp}");
         let frac = r["bandwidth_fraction"].as_f64().unwrap();
         assert!(frac > 0.0 && frac < 1.0, "{e}: fraction {frac}");
         assert_eq!(names(&r["pass_ms"]), ["kernel", "loading", "deformation", "stress", "fracture", "force", "position"]);

@@ -58,6 +58,29 @@ pub struct TermCost {
     pub saves_ms_per_step: f64,
 }
 
+/// How the timed steps' speed varied: the ms per step of each of `chunks` equal runs of consecutive steps
+/// (each ends with `Engine::finish`, so on the gpu engine with a wait for the device).
+#[derive(Clone, Debug, Serialize)]
+pub struct StepSpread {
+    pub chunks: usize,
+    pub min_ms: f64,
+    pub median_ms: f64,
+    pub max_ms: f64,
+}
+
+/// Runs of consecutive steps the timed steps are cut into for [`StepSpread`] (fewer where there are fewer
+/// steps).
+const SPREAD_CHUNKS: u64 = 10;
+
+impl StepSpread {
+    fn of(mut ms: Vec<f64>) -> StepSpread {
+        ms.sort_by(f64::total_cmp);
+        let n = ms.len();
+        let median = if n % 2 == 1 { ms[n / 2] } else { 0.5 * (ms[n / 2 - 1] + ms[n / 2]) };
+        StepSpread { chunks: n, min_ms: ms[0], median_ms: median, max_ms: ms[n - 1] }
+    }
+}
+
 /// One case on one engine.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
@@ -76,6 +99,8 @@ pub struct Row {
     /// Scene build and engine start [s].
     pub setup_s: f64,
     pub wall_s: f64,
+    /// The spread of the ms per step over runs of the timed steps (this machine's noise within the bench).
+    pub step_ms_spread: StepSpread,
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
     /// Estimated bytes moved per particle-step (bench::traffic's model).
@@ -183,9 +208,18 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let t = Instant::now();
-    engine.advance(steps)?;
-    engine.finish();
+    let chunks = SPREAD_CHUNKS.min(steps).max(1);
+    let (mut chunk_ms, mut done) = (Vec::new(), 0);
+    for c in 1..=chunks {
+        let k = steps * c / chunks - done;
+        let tc = Instant::now();
+        engine.advance(k)?;
+        engine.finish();
+        chunk_ms.push(1e3 * tc.elapsed().as_secs_f64() / k as f64); // k >= 1: chunks <= steps
+        done += k;
+    }
     let wall = t.elapsed().as_secs_f64();
+    let step_ms_spread = StepSpread::of(chunk_ms);
     let (n, pairs) = (scene.len() as f64, scene.pairs.len() as f64);
     let reps = (steps / 4).max(1);
     let pass_ms: Vec<PassTime> =
@@ -236,6 +270,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         steps,
         setup_s,
         wall_s: wall,
+        step_ms_spread,
         particle_steps_per_s: pss,
         pair_interactions_per_s: pairs * steps as f64 / wall,
         bytes_per_particle_step: bytes,
@@ -269,6 +304,8 @@ fn table(r: &Row) -> String {
     let _ = writeln!(out, "particles {}  pairs {}  (setup {:.2} s)", r.particles, r.pairs, r.setup_s);
     let _ = writeln!(out, "from t = {:.3} us:", r.from_time_s * 1e6);
     let _ = writeln!(out, "{} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", r.steps, r.wall_s, r.particle_steps_per_s, r.pair_interactions_per_s);
+    let sp = &r.step_ms_spread;
+    let _ = writeln!(out, "ms per step in {} runs of the timed steps: median {:.3}, min {:.3}, max {:.3}", sp.chunks, sp.median_ms, sp.min_ms, sp.max_ms);
     let _ = writeln!(
         out,
         "~{:.0} bytes per particle-step: {:.2} GB/s of {:.2} GB/s copy bandwidth ({:.1}%)",
