@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
-# (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them) and `ringsph-gpu bench` on the cases, writing
-# everything (adapter, logs, bench.json, nvidia-smi -q where present) to one folder, in under 8 minutes
-# (a timeout per step). It builds nothing and needs no network: it takes release binaries already built,
+# (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them), `ringsph-gpu bench` on the cases and the whole 7kv
+# case on the gpu engine, writing everything (adapter, logs, bench.json, the run's summary.json,
+# nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing and needs no network: it takes release binaries already built,
 # from target/release (`cargo build --release && cargo test --release --no-run`) or from BINS=DIR.
 #   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
 #   QUICK=1 benches/gpu.sh         # bar-5k only, few steps, the first equivalence test binary only
@@ -44,7 +44,7 @@ log() { echo "[$(( $(date +%s) - start ))s] $*" | tee -a "$OUT/gpu.log"; }
 if [ "${QUICK:-0}" = "1" ]; then
     tests=("${TESTS[0]}"); cases=(bar-5k:120); steps=8; t_test=240
 else
-    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:90 7kv:40); steps=100; t_test=60
+    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:90 7kv:40); steps=100; t_test=50
 fi
 { uname -a; nproc; date -u; echo "WGPU_BACKEND=${WGPU_BACKEND:-}"; } >"$OUT/machine.txt"
 if command -v nvidia-smi >/dev/null 2>&1; then
@@ -76,5 +76,17 @@ for c in "${cases[@]}"; do
     [ $rc -eq 0 ] || fails=$((fails + 1))
     grep -E "^(case|engine choice|[0-9]+ steps|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
 done
+# The ring target (issue 9: 7kv to 120 us in under 2 s on one GPU), the whole case through the runner as a
+# user runs it; its outputs (~230 MB of frames) go to a scratch folder, its summary.json and log to $OUT.
+if [ "${QUICK:-0}" = "1" ]; then run_args=(--steps 20); t_run=120; else run_args=(); t_run=60; fi
+scratch="$(mktemp -d)"
+log "run --case 7kv --engine gpu ${run_args[*]:-} (timeout ${t_run}s)"
+timeout "$t_run" "$BIN" --case 7kv --engine gpu "${run_args[@]}" --out "$scratch/run-7kv" >"$OUT/run-7kv.log" 2>&1
+rc=$?
+cp "$scratch/run-7kv/summary.json" "$OUT/run-7kv-summary.json" 2>/dev/null
+rm -rf "$scratch"
+log "run 7kv: rc $rc"
+[ $rc -eq 0 ] || fails=$((fails + 1))
+grep -E "^(7kv: |error)" "$OUT/run-7kv.log" | grep -v XDG_RUNTIME_DIR | tail -1 | tee -a "$OUT/gpu.log"
 log "done: $fails step(s) failed; everything in $OUT"
 [ $fails -eq 0 ]
