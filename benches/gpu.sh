@@ -2,8 +2,9 @@
 # The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
 # (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them), `ringsph-gpu bench` on the cases and the whole 7kv
 # case on the gpu engine, writing everything (adapter, logs, bench.json, the run's summary.json,
-# nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing and needs no network: it takes release binaries already built,
-# from target/release (`cargo build --release && cargo test --release --no-run`) or from BINS=DIR.
+# nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
+# and needs no network: it takes release binaries already built, from target/release (`cargo build
+# --release && cargo test --release --no-run`) or from BINS=DIR.
 #   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
 #   QUICK=1 benches/gpu.sh         # bar-5k only, few steps, the first equivalence test binary only
 #   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR (small enough to carry)
