@@ -6,7 +6,7 @@
 # and needs no network: it takes release binaries already built, from target/release (`cargo build
 # --release && cargo test --release --no-run`) or from BINS=DIR.
 #   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
-#   QUICK=1 benches/gpu.sh         # bar-5k only, few steps, the first equivalence test binary only
+#   QUICK=1 benches/gpu.sh         # the first equivalence test binary, bar-5k for 8 steps, 20 steps of 7kv
 #   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR (small enough to carry)
 set -u
 root="$(cd "$(dirname "$0")/.." && pwd)"
