@@ -29,7 +29,7 @@ struct BodyForces {
     body: array<BodyForce, MAX_BODIES>,
 }
 
-/// A uniform copy of loading.wgsl's `body_load` (the storage buffers of this pass are at the limit).
+/// Written by loading.wgsl as storage; a uniform here (the storage buffers of this pass are at the limit).
 @group(0) @binding(14) var<uniform> body_forces: BodyForces;
 
 /// Set by the host (gpu::buffers::Buffers::viscous): the Monaghan viscosity is on, and `integrate` updates

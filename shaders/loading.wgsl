@@ -5,9 +5,8 @@
 //            and T - Tr so that f32 sums over 1e5 particles keep their digits; pairwise in the workgroup);
 //   circuit: one workgroup per body: sums its partials, evaluates the coil at the step's three radii
 //            (one thread per radius and turn), then one thread takes the RK4 step of the currents and writes
-//            `body_state` and `body_load` (BodyLoading::step);
+//            `body_state` and `body_forces` (BodyLoading::step), which the force pass then binds as a uniform;
 //   heat:    per particle: the Joule rise of its body (the `mp.temp += joule_dtemp` of loading_pass).
-// Between circuit and heat the host copies `body_load` into the uniform `body_forces` of the force pass.
 // The integrated state (t, q, I1, I2, energies) is kept as compensated f32 pairs (value, error).
 
 /// One body and the loading constants (host mirror: engine::gpu::layout::GpuBody, 208 bytes).
@@ -77,7 +76,7 @@ struct BodyForce {
 /// Two vec4 per reduction workgroup, `2 (b body_groups + g)`.
 @group(0) @binding(8) var<storage, read_write> partials: array<vec4f>;
 @group(0) @binding(9) var<storage, read_write> body_state: array<BodyState>;
-@group(0) @binding(10) var<storage, read_write> body_load: array<BodyForce>;
+@group(0) @binding(10) var<storage, read_write> body_forces: array<BodyForce>;
 @group(0) @binding(11) var<storage, read_write> scal: array<vec4f>;
 
 /// Particles per reduction workgroup (layout::LOADING_BLOCK).
@@ -328,7 +327,7 @@ fn step_body(b: u32, r: f32, vr: f32, dtemp0: f32, er: vec2f) {
     st.force = q_r;
     st.mean_er = er;
     body_state[b] = st;
-    body_load[b] = BodyForce(vec4f(q_r / g.mass, joule_dtemp, er), vec4f(bodies[b].axis, 0.0, 0.0));
+    body_forces[b] = BodyForce(vec4f(q_r / g.mass, joule_dtemp, er), vec4f(bodies[b].axis, 0.0, 0.0));
 }
 
 /// The circuit step of each body: `n_bodies` workgroups (BodyLoading::step from loading::body_means's
@@ -371,6 +370,6 @@ fn heat(@builtin(global_invocation_id) gid: vec3u) {
     }
     let b = flags[i] >> FLAG_BODY_SHIFT;
     if (b < params.n_bodies) {
-        scal[i].z += body_load[b].load.y;
+        scal[i].z += body_forces[b].load.y;
     }
 }

@@ -139,7 +139,24 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     // positive time per step pass (lavapipe has them).
     let device_times: Vec<serde_json::Value> =
         b["rows"].as_array_mut().unwrap().iter_mut().map(|r| r.as_object_mut().unwrap().remove("pass_device_ms").expect("pass_device_ms")).collect();
+    // The host's recording time per step: null on the cpu engine, which records nothing.
+    let record_us: Vec<serde_json::Value> = b["rows"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .map(|r| r.as_object_mut().unwrap().remove("host_record_us_per_step").expect("host_record_us_per_step"))
+        .collect();
     all_finite(&b, "bench");
+    for ((us, e), r) in record_us.iter().zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
+        if e == "cpu" {
+            assert!(us.is_null(), "cpu: {us}");
+            continue;
+        }
+        // Recorded within the timed steps, so a part of their wall time.
+        let (us, step_us) = (us.as_f64().expect("gpu: host_record_us_per_step"), 1e6 * r["wall_s"].as_f64().unwrap() / 4.0);
+        assert!(us > 0.0 && us < step_us, "gpu: {us} us to record a step of {step_us} us");
+        assert!(stdout.contains("host time to record a step"), "{stdout}");
+    }
     let rows = b["rows"].as_array().unwrap();
     for (t, e) in device_times.iter().zip(engines.split(',')) {
         if e == "cpu" || t.is_null() {

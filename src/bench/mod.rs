@@ -101,6 +101,10 @@ pub struct Row {
     pub wall_s: f64,
     /// The spread of the ms per step over runs of the timed steps (this machine's noise within the bench).
     pub step_ms_spread: StepSpread,
+    /// gpu engine: the host time to record one of the timed steps (its commands, from the encoder to the
+    /// finished command buffer) [us]; null on the cpu engine. The engine records the next submission while the
+    /// device runs the last, so on a device faster than that a step takes this long: the host's bound.
+    pub host_record_us_per_step: Option<f64>,
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
     /// Estimated bytes moved per particle-step (bench::traffic's model).
@@ -207,6 +211,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true);
     let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
+    engine.host_record_s_per_step(); // from here on
     let t = Instant::now();
     let chunks = SPREAD_CHUNKS.min(steps).max(1);
     let (mut chunk_ms, mut done) = (Vec::new(), 0);
@@ -219,6 +224,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         done += k;
     }
     let wall = t.elapsed().as_secs_f64();
+    let host_record_us_per_step = engine.host_record_s_per_step().map(|s| 1e6 * s);
     let step_ms_spread = StepSpread::of(chunk_ms);
     let (n, pairs) = (scene.len() as f64, scene.pairs.len() as f64);
     let reps = (steps / 4).max(1);
@@ -271,6 +277,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         setup_s,
         wall_s: wall,
         step_ms_spread,
+        host_record_us_per_step,
         particle_steps_per_s: pss,
         pair_interactions_per_s: pairs * steps as f64 / wall,
         bytes_per_particle_step: bytes,
@@ -306,6 +313,9 @@ fn table(r: &Row) -> String {
     let _ = writeln!(out, "{} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", r.steps, r.wall_s, r.particle_steps_per_s, r.pair_interactions_per_s);
     let sp = &r.step_ms_spread;
     let _ = writeln!(out, "ms per step in {} runs of the timed steps: median {:.3}, min {:.3}, max {:.3}", sp.chunks, sp.median_ms, sp.min_ms, sp.max_ms);
+    if let Some(us) = r.host_record_us_per_step {
+        let _ = writeln!(out, "host time to record a step: {us:.1} us (the least a step can take on this host, whatever the device)");
+    }
     let _ = writeln!(
         out,
         "~{:.0} bytes per particle-step: {:.2} GB/s of {:.2} GB/s copy bandwidth ({:.1}%)",

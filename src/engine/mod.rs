@@ -204,6 +204,12 @@ pub trait Engine {
     fn pass_device_ms(&mut self, _steps: u64) -> Option<Vec<(Pass, f64)>> {
         None
     }
+    /// The host time spent recording the commands of the steps advanced since the last call, per step [s]
+    /// (gpu engine: from the command encoder to its finished command buffer; `None` on an engine that
+    /// records nothing, or where no step was recorded since).
+    fn host_record_s_per_step(&mut self) -> Option<f64> {
+        None
+    }
     /// How many particles' `corrected` kernel fell back to `shepard` (SPEC §7).
     fn kernel_fallbacks(&mut self) -> usize {
         self.snapshot().kernel.iter().filter(|k| k.fallback).count()

@@ -28,13 +28,13 @@ const FLUSH: u64 = 8 << 20;
 /// buffer that the fracture pass binds as atomics).
 /// Fracture (SPEC §7, `gpu::fracture`): `pos0_lo` (X - origin - pos0, 0) · `remove_bits` (one bit per pair,
 /// zero between passes) · `fail_list`, `touch_list` (`[count, index...]`, N+1) · `touch_bits` (one bit per
-/// particle) · `fail_args`, `touch_args` (indirect dispatch arguments `[x, 1, 1]`) · `args_reset` (`[0, 1, 1]`,
-/// copied over both at the end of each fracture pass) · `counters` (layout::COUNTER_*: the cumulative failure
+/// particle) · `fail_args`, `touch_args` (indirect dispatch arguments `[x, 1, 1]`; `x` and both lists' counts
+/// are set back to zero at the end of each fracture pass) · `counters` (layout::COUNTER_*: the cumulative failure
 /// count). Loading (SPEC §8, `loading.wgsl`), per body: `bodies` (layout::GpuBody) · `current_rows` (the
 /// current table, layout::table_rows; one zero row without a table) · `partials` (2 vec4 per reduction
 /// workgroup: `(m, m (r - r0), m v_r, m (T - Tr))`, `(m cos, m sin, 0, 0)`) · `body_state`
-/// (layout::GpuBodyState) · `body_load` (layout::BodyForce, written by the loading pass) and its copy
-/// `body_forces`, a uniform of MAX_BODIES entries for the force pass.
+/// (layout::GpuBodyState) · `body_forces` (layout::BodyForce, MAX_BODIES entries: written by the loading
+/// pass as storage, read by the force pass as a uniform).
 pub struct Buffers {
     pub params: wgpu::Buffer,
     pub materials: wgpu::Buffer,
@@ -62,13 +62,11 @@ pub struct Buffers {
     pub touch_list: wgpu::Buffer,
     pub touch_args: wgpu::Buffer,
     pub touch_bits: wgpu::Buffer,
-    pub args_reset: wgpu::Buffer,
     pub counters: wgpu::Buffer,
     pub bodies: wgpu::Buffer,
     pub current_rows: wgpu::Buffer,
     pub partials: wgpu::Buffer,
     pub body_state: wgpu::Buffer,
-    pub body_load: wgpu::Buffer,
     pub body_forces: wgpu::Buffer,
     /// How `nbr` stores the neighbours (the shaders' `NBR_LAYOUT`).
     pub neighbours: NeighbourList,
@@ -205,14 +203,12 @@ impl Buffers {
             touch_list: storage(d, "touch_list", (n + 1) * 4),
             touch_args: with_usage(d, "touch_args", 16, wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT),
             touch_bits: storage(d, "touch_bits", n.div_ceil(32) * 4),
-            args_reset: with_usage(d, "args_reset", 16, wgpu::BufferUsages::empty()),
             counters: storage(d, "counters", (COUNTERS * 4) as u64),
             bodies: storage(d, "bodies", nb * std::mem::size_of::<GpuBody>() as u64),
             current_rows: storage(d, "current_rows", rows.len().max(1) as u64 * VEC4),
             partials: storage(d, "partials", nb * params.body_groups as u64 * 2 * VEC4),
             body_state: storage(d, "body_state", nb * std::mem::size_of::<GpuBodyState>() as u64),
-            body_load: storage(d, "body_load", nb * std::mem::size_of::<BodyForce>() as u64),
-            body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM),
+            body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::STORAGE),
             neighbours,
             f_off_full,
             viscous: scene.numerics.viscosity_on(),
@@ -241,7 +237,7 @@ impl Buffers {
             let lo = |a: usize| ((x[a] - o[a]) - ((x[a] - o[a]) as f32) as f64) as f32;
             [lo(0), lo(1), lo(2), 0.0]
         });
-        for args in [&b.fail_args, &b.touch_args, &b.args_reset] {
+        for args in [&b.fail_args, &b.touch_args] {
             up.bytes(args, 0, bytemuck::cast_slice(&NO_WORKGROUPS));
         }
         up.bytes(&b.offsets, 0, bytemuck::cast_slice(&scene.pairs.offsets));

@@ -29,9 +29,22 @@ impl Gpu {
     }
 }
 
+/// wgpu's instance options from the environment, except that indirect dispatches are not validated unless
+/// `WGPU_VALIDATION_INDIRECT_CALL` asks for it. That validation (on in release builds) adds a dispatch and
+/// its barriers before each of the fracture pass's three indirect dispatches in every step, to clamp
+/// arguments that the shaders already keep within the limits: `fail_args` at most FRACTURE_MAX_GROUPS
+/// (65,535, the least `max_compute_workgroups_per_dimension` an adapter may have), `touch_args` at most
+/// `ceil(n / 64)`, the workgroups of every per-particle pass (checked against the adapter's limit in
+/// `Buffers::new`).
+pub fn instance_descriptor() -> wgpu::InstanceDescriptor {
+    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+    desc.flags.remove(wgpu::InstanceFlags::VALIDATION_INDIRECT_CALL);
+    desc.with_env()
+}
+
 /// Opens the adapter the environment asks for (or the default one). `Err("no GPU adapter ...")` when none.
 pub fn open() -> Result<Gpu, String> {
-    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let instance = wgpu::Instance::new(instance_descriptor());
     let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(&instance, None))
         .map_err(|e| format!("no GPU adapter ({e}); install a Vulkan driver (e.g. mesa lavapipe) or set WGPU_BACKEND"))?;
     let limits = adapter.limits();

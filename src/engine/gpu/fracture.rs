@@ -6,7 +6,7 @@
 //! 2. `fracture.wgsl:apply` clears the marked pairs from `active` and lists the touched particles;
 //! 3. `renormalise.wgsl` recomputes their kernels and `Q`, `q`;
 //!
-//! and two copies and two clears reset the lists and arguments for the next step.
+//! 4. `fracture_reset.wgsl` (one thread) empties the lists and zeroes the arguments for the next step.
 //!
 //! The cone test is made in f32 from positions split into hi + lo parts; where one of its margins is within
 //! `layout::CONE_BAND * dx` of zero, the decision is taken from a table of f64 decisions built here, once, by
@@ -28,6 +28,7 @@ pub struct FracturePass {
     /// `fracture.wgsl`: entries `decide`, `apply`.
     prune: Program,
     renormalise: Program,
+    reset: Program,
     /// Held for the bind group.
     _table: wgpu::Buffer,
     /// Triples in the cone table.
@@ -93,19 +94,22 @@ impl FracturePass {
                 (ReadWrite, &b.f_off),
             ],
         );
+        let reset = Program::new(
+            d,
+            b,
+            "fracture_reset.wgsl",
+            &[(ReadWrite, &b.fail_list), (ReadWrite, &b.fail_args), (ReadWrite, &b.touch_list), (ReadWrite, &b.touch_args)],
+        );
         let table_entries = table.len() - (scene.len() + 1);
-        Ok(FracturePass { prune, renormalise, _table: buf, table_entries })
+        Ok(FracturePass { prune, renormalise, reset, _table: buf, table_entries })
     }
 
     /// Records the whole pass: decide, apply, renormalise (all indirect), then the reset.
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, b: &Buffers) {
-        self.prune.record_indirect(enc, 0, &b.fail_args);
-        self.prune.record_indirect(enc, 1, &b.fail_args);
-        self.renormalise.record_indirect(enc, 0, &b.touch_args);
-        enc.copy_buffer_to_buffer(&b.args_reset, 0, &b.fail_args, 0, 16);
-        enc.copy_buffer_to_buffer(&b.args_reset, 0, &b.touch_args, 0, 16);
-        enc.clear_buffer(&b.fail_list, 0, Some(4));
-        enc.clear_buffer(&b.touch_list, 0, Some(4));
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, b: &Buffers) {
+        self.prune.dispatch_indirect(cp, 0, &b.fail_args);
+        self.prune.dispatch_indirect(cp, 1, &b.fail_args);
+        self.renormalise.dispatch_indirect(cp, 0, &b.touch_args);
+        self.reset.dispatch_groups(cp, 0, 1, 1);
     }
 }
 

@@ -395,8 +395,8 @@ impl GpuBodyState {
 
 /// WGSL `struct BodyForce` (32 bytes): what the loading pass gives every particle of a body this step,
 /// `load = (b_r, joule_dtemp, mean_er.x, mean_er.y)` (`loading::BodyLoad`) and `axis = (x, y, 0, 0)` minus
-/// the origin. Written to the storage buffer `body_load`, then copied to the uniform `body_forces` that the
-/// force pass reads (a uniform, so that the force pass stays within MAX_STORAGE_BUFFERS).
+/// the origin. Written by the loading pass into `body_forces` as storage; the force pass reads that buffer
+/// as a uniform (so that it stays within MAX_STORAGE_BUFFERS).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct BodyForce {

@@ -1,6 +1,7 @@
 //! The WGSL engine: the passes of `src/engine/mod.rs` as compute shaders on wgpu, in f32, with the whole
-//! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission;
-//! nothing is read back inside `advance`. The fracture pass (`fracture.rs`) is recorded in every step and
+//! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission, all
+//! in one compute pass (dispatches only: no copy or clear inside a step); nothing is read back inside
+//! `advance`. The fracture pass (`fracture.rs`) is recorded in every step and
 //! sized on the GPU by the stress pass's failure count: indirect dispatches of zero workgroups while
 //! nothing fails. Ring scenes with currents record the loading pass (`loading.wgsl`: reduction, circuit,
 //! heating) first in every step, on the device too: only `loading()`, `failures()` and the state
@@ -18,6 +19,7 @@ pub use timing::MAX_TIMED_STEPS;
 pub mod transfer;
 
 use std::sync::Arc;
+use std::time::Instant;
 
 use super::{Engine, Pass, State};
 use crate::bench::hardware::memtrace;
@@ -55,6 +57,9 @@ pub struct GpuEngine {
     step: u64,
     time: f64,
     dt: f64,
+    /// Host seconds spent recording `advance`'s steps, and those steps, since `host_record_s_per_step` last
+    /// read them.
+    recording: (f64, u64),
 }
 
 impl GpuEngine {
@@ -102,6 +107,7 @@ impl GpuEngine {
             step: 0,
             time: 0.0,
             dt: 0.0,
+            recording: (0.0, 0),
         };
         memtrace("gpu engine: pipelines");
         transfer::upload_initial(&engine.gpu, &engine.buffers, &scene);
@@ -110,8 +116,11 @@ impl GpuEngine {
             engine.ensure_fracture()?;
         }
         let mut enc = engine.encoder();
-        engine.kernel.record(&mut enc, engine.n());
-        engine.stress.record_form_q(&mut enc, engine.n());
+        {
+            let mut cp = compute_pass(&mut enc);
+            engine.kernel.record(&mut cp, engine.n());
+            engine.stress.record_form_q(&mut cp, engine.n());
+        }
         engine.gpu.queue.submit([enc.finish()]);
         engine.gpu.wait();
         memtrace("gpu engine: first dispatch");
@@ -148,30 +157,36 @@ impl GpuEngine {
         self.gpu.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    fn record(&self, enc: &mut wgpu::CommandEncoder, pass: Pass) {
+    /// Records the dispatches of `pass` into `cp`.
+    fn record(&self, cp: &mut wgpu::ComputePass<'_>, pass: Pass) {
         let n = self.n();
         match pass {
-            Pass::Kernel => self.kernel.record(enc, n),
+            Pass::Kernel => self.kernel.record(cp, n),
             Pass::Loading => {
                 if let Some(l) = &self.loading {
-                    l.record(enc, &self.buffers, n);
+                    l.record(cp, n);
                 }
             }
-            Pass::Deformation => self.deformation.record(enc, n),
-            Pass::Stress => self.stress.record(enc, n),
+            Pass::Deformation => self.deformation.record(cp, n),
+            Pass::Stress => self.stress.record(cp, n),
             Pass::Fracture => {
                 if let Some(f) = &self.fracture {
-                    f.record(enc, &self.buffers);
+                    f.record(cp, &self.buffers);
                 }
             }
-            Pass::Force => self.force.record(enc, n),
-            Pass::Position => self.position.record(enc, n),
+            Pass::Force => self.force.record(cp, n),
+            Pass::Position => self.position.record(cp, n),
         }
     }
 
     fn encoder(&self) -> wgpu::CommandEncoder {
         self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ringsph") })
     }
+}
+
+/// A compute pass of `enc` for the engine's dispatches.
+fn compute_pass(enc: &mut wgpu::CommandEncoder) -> wgpu::ComputePass<'_> {
+    enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("ringsph"), timestamp_writes: None })
 }
 
 impl Engine for GpuEngine {
@@ -214,11 +229,14 @@ impl Engine for GpuEngine {
         fracture::upload_failures(&self.gpu, &self.buffers, &failed);
         let mut enc = self.encoder();
         fracture::clear_marks(&mut enc, &self.buffers);
-        if !with_kernel {
-            self.kernel.record(&mut enc, self.n());
+        {
+            let mut cp = compute_pass(&mut enc);
+            if !with_kernel {
+                self.kernel.record(&mut cp, self.n());
+            }
+            // Q and q of the loaded stress, so that a force pass may follow a load directly.
+            self.stress.record_form_q(&mut cp, self.n());
         }
-        // Q and q of the loaded stress, so that a force pass may follow a load directly.
-        self.stress.record_form_q(&mut enc, self.n());
         self.gpu.queue.submit([enc.finish()]);
         self.gpu.wait();
     }
@@ -257,6 +275,11 @@ impl Engine for GpuEngine {
         self.timed_steps(steps)
     }
 
+    fn host_record_s_per_step(&mut self) -> Option<f64> {
+        let (s, steps) = std::mem::take(&mut self.recording);
+        (steps > 0).then(|| s / steps as f64)
+    }
+
     fn device_bytes(&self) -> Option<u64> {
         self.gpu.device.generate_allocator_report().map(|r| r.total_allocated_bytes)
     }
@@ -272,13 +295,20 @@ impl Engine for GpuEngine {
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         while done < steps {
             let batch = STEPS_PER_SUBMIT.min(steps - done);
+            let t0 = Instant::now();
             let mut enc = self.encoder();
-            for _ in 0..batch {
-                for pass in super::STEP_PASSES {
-                    self.record(&mut enc, pass);
+            {
+                let mut cp = compute_pass(&mut enc);
+                for _ in 0..batch {
+                    for pass in super::STEP_PASSES {
+                        self.record(&mut cp, pass);
+                    }
                 }
             }
-            let index = self.gpu.queue.submit([enc.finish()]);
+            let commands = enc.finish();
+            self.recording.0 += t0.elapsed().as_secs_f64();
+            self.recording.1 += batch;
+            let index = self.gpu.queue.submit([commands]);
             // Keep at most two submissions in flight: record the next batch while this one runs.
             if let Some(prev) = previous.replace(index) {
                 self.gpu
@@ -298,7 +328,7 @@ impl Engine for GpuEngine {
 
     fn run_pass(&mut self, pass: Pass) {
         let mut enc = self.encoder();
-        self.record(&mut enc, pass);
+        self.record(&mut compute_pass(&mut enc), pass);
         self.gpu.queue.submit([enc.finish()]);
         self.gpu.wait();
     }

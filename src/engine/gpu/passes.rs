@@ -1,9 +1,10 @@
 //! One small struct per pass: its pipeline(s) and bind group, built once, and a `record` that dispatches it
-//! in its own compute pass (which is the barrier between passes). Bindings are listed here in the order of
-//! the `@binding` numbers of the pass's shader.
+//! into a compute pass the caller holds (a run records all the steps of a submission in one compute pass:
+//! wgpu makes every dispatch its own usage scope, with the barriers between dispatches that its bindings
+//! need, so a dispatch sees what the ones before it wrote). Bindings are listed here in the order of the
+//! `@binding` numbers of the pass's shader.
 
 use super::buffers::Buffers;
-use super::layout::BodyForce;
 use super::shaders;
 
 /// Threads per workgroup of every pass (`@workgroup_size(64)` in the shaders).
@@ -25,7 +26,6 @@ pub(super) use Access::*;
 pub(super) struct Program {
     pipelines: Vec<wgpu::ComputePipeline>,
     bind_group: wgpu::BindGroup,
-    label: &'static str,
 }
 
 impl Program {
@@ -82,32 +82,29 @@ impl Program {
             .map(|(b, (_, buf))| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
             .collect();
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(file), layout: &bgl, entries: &bg_entries });
-        Program { pipelines, bind_group, label: file }
+        Program { pipelines, bind_group }
     }
 
-    /// Dispatches entry point `entry` over `n` particles in its own compute pass.
-    fn record(&self, enc: &mut wgpu::CommandEncoder, entry: usize, n: u32) {
-        self.record_groups(enc, entry, n.div_ceil(WORKGROUP), 1);
+    /// Dispatches entry point `entry` over `n` particles.
+    fn dispatch(&self, cp: &mut wgpu::ComputePass<'_>, entry: usize, n: u32) {
+        self.dispatch_groups(cp, entry, n.div_ceil(WORKGROUP), 1);
     }
 
-    /// Dispatches entry point `entry` on `x` by `y` workgroups in its own compute pass.
-    fn record_groups(&self, enc: &mut wgpu::CommandEncoder, entry: usize, x: u32, y: u32) {
+    /// Dispatches entry point `entry` on `x` by `y` workgroups.
+    pub(super) fn dispatch_groups(&self, cp: &mut wgpu::ComputePass<'_>, entry: usize, x: u32, y: u32) {
         if x == 0 || y == 0 {
             return;
         }
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.label), timestamp_writes: None });
-        pass.set_pipeline(&self.pipelines[entry]);
-        pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.dispatch_workgroups(x, y, 1);
+        cp.set_pipeline(&self.pipelines[entry]);
+        cp.set_bind_group(0, &self.bind_group, &[]);
+        cp.dispatch_workgroups(x, y, 1);
     }
 
-    /// Dispatches entry point `entry` with the workgroup count in `args` (`[x, y, z]`, written on the GPU)
-    /// in its own compute pass.
-    pub(super) fn record_indirect(&self, enc: &mut wgpu::CommandEncoder, entry: usize, args: &wgpu::Buffer) {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(self.label), timestamp_writes: None });
-        pass.set_pipeline(&self.pipelines[entry]);
-        pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.dispatch_workgroups_indirect(args, 0);
+    /// Dispatches entry point `entry` with the workgroup count in `args` (`[x, y, z]`, written on the GPU).
+    pub(super) fn dispatch_indirect(&self, cp: &mut wgpu::ComputePass<'_>, entry: usize, args: &wgpu::Buffer) {
+        cp.set_pipeline(&self.pipelines[entry]);
+        cp.set_bind_group(0, &self.bind_group, &[]);
+        cp.dispatch_workgroups_indirect(args, 0);
     }
 }
 
@@ -124,14 +121,14 @@ impl KernelPass {
         ))
     }
 
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 0, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 0, n);
     }
 }
 
 /// The ring's loading (SPEC §8): `loading.wgsl`, scenes with currents only. Per step: the per-body
-/// reduction, the circuit step (one workgroup per body), the copy of the bodies' loads into the force pass's
-/// uniform `body_forces`, the Joule heating of every particle.
+/// reduction, the circuit step (one workgroup per body; it writes the bodies' loads into `body_forces`, which
+/// the force pass binds as a uniform), the Joule heating of every particle.
 pub struct LoadingPass {
     program: Program,
     n_bodies: u32,
@@ -155,18 +152,17 @@ impl LoadingPass {
                 (Read, &b.current_rows),
                 (ReadWrite, &b.partials),
                 (ReadWrite, &b.body_state),
-                (ReadWrite, &b.body_load),
+                (ReadWrite, &b.body_forces),
                 (ReadWrite, &b.scal),
             ],
         );
         LoadingPass { program, n_bodies, body_groups }
     }
 
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, b: &Buffers, n: u32) {
-        self.program.record_groups(enc, 0, self.body_groups, self.n_bodies);
-        self.program.record_groups(enc, 1, self.n_bodies, 1);
-        enc.copy_buffer_to_buffer(&b.body_load, 0, &b.body_forces, 0, self.n_bodies as u64 * std::mem::size_of::<BodyForce>() as u64);
-        self.program.record(enc, 2, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.program.dispatch_groups(cp, 0, self.body_groups, self.n_bodies);
+        self.program.dispatch_groups(cp, 1, self.n_bodies, 1);
+        self.program.dispatch(cp, 2, n);
     }
 }
 
@@ -197,8 +193,8 @@ impl DeformationPass {
         ))
     }
 
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 0, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 0, n);
     }
 }
 
@@ -230,13 +226,13 @@ impl StressPass {
     }
 
     /// The stress update (entry `main`); appends the new failures to `fail_list` for the fracture pass.
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 0, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 0, n);
     }
 
     /// Only `Q`, `q` of the current stress (entry `form_q`), after a load.
-    pub fn record_form_q(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 1, n);
+    pub fn record_form_q(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 1, n);
     }
 }
 
@@ -278,10 +274,10 @@ impl ForcePass {
 
     /// `main` (forces, acceleration, work; and the velocities, without viscosity), then, with viscosity,
     /// `integrate` (the velocities).
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.program.record(enc, 0, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.program.dispatch(cp, 0, n);
         if self.viscous {
-            self.program.record(enc, 1, n);
+            self.program.dispatch(cp, 1, n);
         }
     }
 }
@@ -310,7 +306,7 @@ impl PositionPass {
         ))
     }
 
-    pub fn record(&self, enc: &mut wgpu::CommandEncoder, n: u32) {
-        self.0.record(enc, 0, n);
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 0, n);
     }
 }

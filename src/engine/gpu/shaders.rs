@@ -17,7 +17,7 @@ const FRAGMENTS: [(&str, &[&str]); 3] = [
 ];
 
 /// Each pass shader: file name, body, entry points.
-pub const PASSES: [(&str, &str, &[&str]); 8] = [
+pub const PASSES: [(&str, &str, &[&str]); 9] = [
     ("kernel.wgsl", include_str!("../../../shaders/kernel.wgsl"), &["main"]),
     ("loading.wgsl", include_str!("../../../shaders/loading.wgsl"), &["reduce", "circuit", "heat"]),
     ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
@@ -26,6 +26,7 @@ pub const PASSES: [(&str, &str, &[&str]); 8] = [
     ("position.wgsl", include_str!("../../../shaders/position.wgsl"), &["main"]),
     ("fracture.wgsl", include_str!("../../../shaders/fracture.wgsl"), &["decide", "apply"]),
     ("renormalise.wgsl", include_str!("../../../shaders/renormalise.wgsl"), &["main"]),
+    ("fracture_reset.wgsl", include_str!("../../../shaders/fracture_reset.wgsl"), &["main"]),
 ];
 
 /// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::neighbours::NeighbourList).

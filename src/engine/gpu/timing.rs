@@ -1,6 +1,7 @@
 //! Per-pass device times from timestamp queries (issue 9: `ringsph-gpu bench`'s `pass_device_ms`), where the
 //! adapter has them: a timestamp before and after each pass of each step, all in one submission, so the
-//! times are those of the passes as a run records them (not of one pass submitted and waited for alone).
+//! times are those of the passes as a run records them (not of one pass submitted and waited for alone),
+//! except that each pass here has a compute pass of its own, where a run records a whole submission in one.
 
 use super::buffers::Readback;
 use super::GpuEngine;
@@ -33,7 +34,7 @@ impl GpuEngine {
             for (k, &pass) in STEP_PASSES.iter().enumerate() {
                 let q = 2 * (s * per + k as u32);
                 enc.write_timestamp(&queries, q);
-                self.record(&mut enc, pass);
+                self.record(&mut super::compute_pass(&mut enc), pass);
                 enc.write_timestamp(&queries, q + 1);
             }
         }
