@@ -75,7 +75,7 @@ for c in "${cases[@]}"; do
     rc=$?
     log "bench $name: rc $rc"
     [ $rc -eq 0 ] || fails=$((fails + 1))
-    grep -E "^(case|engine choice|[0-9]+ steps|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
+    grep -E "^(case|engine choice|[0-9]+ steps|host time|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
 done
 # The ring target (issue 9: 7kv to 120 us in under 2 s on one GPU), the whole case through the runner as a
 # user runs it; its outputs (~230 MB of frames) go to a scratch folder, its summary.json and log to $OUT.
