@@ -1,6 +1,7 @@
 //! The WGSL engine: the passes of `src/engine/mod.rs` as compute shaders on wgpu, in f32, with the whole
 //! state resident in storage buffers (layout in `buffers.rs`). Steps are recorded many to a submission, all
-//! in one compute pass (dispatches only: no copy or clear inside a step); nothing is read back inside
+//! in one compute pass (dispatches only: no copy or clear inside a step), each submission's while the one
+//! before it runs, also across `advance` calls (`GpuEngine::prepared`); nothing is read back inside
 //! `advance`. The fracture pass (`fracture.rs`) is recorded in every step and
 //! sized on the GPU by the stress pass's failure count: indirect dispatches of zero workgroups while
 //! nothing fails. Ring scenes with currents record the loading pass (`loading.wgsl`: reduction, circuit,
@@ -34,6 +35,8 @@ use passes::{DeformationPass, ForcePass, KernelPass, LoadingPass, PositionPass, 
 
 /// Steps recorded into one command encoder and submission.
 pub const STEPS_PER_SUBMIT: u64 = 64;
+/// Batch sizes kept recorded ahead (`GpuEngine::prepared`): a full one and the last short one.
+const PREPARED_SIZES: usize = 2;
 
 pub struct GpuEngine {
     scene: Arc<Scene>,
@@ -60,6 +63,10 @@ pub struct GpuEngine {
     /// Host seconds spent recording `advance`'s steps, and those steps, since `host_record_s_per_step` last
     /// read them.
     recording: (f64, u64),
+    /// Commands of whole batches (their steps, the buffer) recorded while the last batch ran, at most
+    /// PREPARED_SIZES of them: the next `advance` submits one at once instead of recording it first while the
+    /// device idles. Dropped where the passes change (a load, the fracture pass built).
+    prepared: Vec<(u64, wgpu::CommandBuffer)>,
 }
 
 impl GpuEngine {
@@ -108,6 +115,7 @@ impl GpuEngine {
             time: 0.0,
             dt: 0.0,
             recording: (0.0, 0),
+            prepared: Vec::new(),
         };
         memtrace("gpu engine: pipelines");
         transfer::upload_initial(&engine.gpu, &engine.buffers, &scene);
@@ -134,6 +142,7 @@ impl GpuEngine {
     /// Builds the fracture pass (its cone table) unless it is there.
     fn ensure_fracture(&mut self) -> Result<(), String> {
         if self.fracture.is_none() {
+            self.prepared.clear();
             self.fracture = Some(FracturePass::new(&self.gpu, &self.buffers, &self.scene)?);
         }
         Ok(())
@@ -179,6 +188,36 @@ impl GpuEngine {
         }
     }
 
+    /// The commands of `steps` whole steps, in one compute pass; the host time it took goes to `recording`.
+    fn record_batch(&mut self, steps: u64) -> wgpu::CommandBuffer {
+        let t0 = Instant::now();
+        let mut enc = self.encoder();
+        {
+            let mut cp = compute_pass(&mut enc);
+            for _ in 0..steps {
+                for pass in super::STEP_PASSES {
+                    self.record(&mut cp, pass);
+                }
+            }
+        }
+        let commands = enc.finish();
+        self.recording.0 += t0.elapsed().as_secs_f64();
+        self.recording.1 += steps;
+        commands
+    }
+
+    /// Records a batch of `steps` into `prepared` unless one is there (dropping the oldest of PREPARED_SIZES).
+    fn prepare(&mut self, steps: u64) {
+        if self.prepared.iter().any(|p| p.0 == steps) {
+            return;
+        }
+        if self.prepared.len() >= PREPARED_SIZES {
+            self.prepared.remove(0);
+        }
+        let commands = self.record_batch(steps);
+        self.prepared.push((steps, commands));
+    }
+
     fn encoder(&self) -> wgpu::CommandEncoder {
         self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("ringsph") })
     }
@@ -199,6 +238,7 @@ impl Engine for GpuEngine {
     }
 
     fn load(&mut self, state: &State) {
+        self.prepared.clear();
         self.f_off_zero = state.f_offset.iter().flatten().all(|&x| x == 0.0);
         if !self.f_off_zero && !self.buffers.f_off_full {
             // A state with F_off in an engine that had no room for it (a recompute scene: only a continuous
@@ -295,32 +335,33 @@ impl Engine for GpuEngine {
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         while done < steps {
             let batch = STEPS_PER_SUBMIT.min(steps - done);
-            let t0 = Instant::now();
-            let mut enc = self.encoder();
-            {
-                let mut cp = compute_pass(&mut enc);
-                for _ in 0..batch {
-                    for pass in super::STEP_PASSES {
-                        self.record(&mut cp, pass);
-                    }
-                }
-            }
-            let commands = enc.finish();
-            self.recording.0 += t0.elapsed().as_secs_f64();
-            self.recording.1 += batch;
+            let commands = match self.prepared.iter().position(|p| p.0 == batch) {
+                Some(k) => self.prepared.remove(k).1,
+                None => self.record_batch(batch),
+            };
             let index = self.gpu.queue.submit([commands]);
-            // Keep at most two submissions in flight: record the next batch while this one runs.
+            for _ in 0..batch {
+                self.step += 1;
+                self.time += self.dt;
+            }
+            done += batch;
+            // Record the next batch while this one runs: the next of this call, or, after its last, a full
+            // batch and one of this size for the next call (a run advances by its checks' 64 steps and the
+            // rest to its next output row, in turn).
+            match STEPS_PER_SUBMIT.min(steps - done) {
+                0 => {
+                    self.prepare(batch);
+                    self.prepare(STEPS_PER_SUBMIT);
+                }
+                next => self.prepare(next),
+            }
+            // At most two submissions in flight.
             if let Some(prev) = previous.replace(index) {
                 self.gpu
                     .device
                     .poll(wgpu::PollType::Wait { submission_index: Some(prev), timeout: None })
                     .map_err(|e| format!("gpu engine: {e}"))?;
             }
-            for _ in 0..batch {
-                self.step += 1;
-                self.time += self.dt;
-            }
-            done += batch;
         }
         self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("gpu engine: {e}"))?;
         Ok(())
