@@ -3,16 +3,21 @@
 //! hourglass penalty acts on, measured whether the penalty is on or not.
 
 use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
 
 use crate::engine::State;
 use crate::scene::Scene;
 
 /// Per pair `(i, j)` the deviation `|x_j - x_i - (F_i + F_j)/2 (X_j - X_i)| / |X_j - X_i|` (dimensionless:
 /// a strain-like error of the pair's separation). Per particle the root mean square over its active pairs.
-/// Failed particles (no pairs) count zero.
+/// Failed particles (no pairs) count zero. Particles in parallel (each its own sum, in its row's order: the
+/// result does not depend on the thread count): a series row takes this over every pair, ~9 ms on one core
+/// for the 7kv ring's 1.2M pairs.
 pub fn pair_deviation(scene: &Scene, st: &State) -> Vec<f64> {
     let v = |a: &[f64; 3]| Vector3::new(a[0], a[1], a[2]);
     (0..scene.len())
+        .into_par_iter()
+        .with_min_len(256)
         .map(|i| {
             let fi = Matrix3::from_row_slice(&st.f[i]);
             let (mut sum, mut count) = (0.0, 0usize);
