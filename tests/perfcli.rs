@@ -135,17 +135,15 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(stdout.contains("particle-steps/s") && stdout.contains("time per pass"), "{stdout}");
     let mut b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    // Each row's `field`, taken out of the rows (it may be null, which all_finite refuses).
+    let mut take = |field: &str| -> Vec<serde_json::Value> {
+        b["rows"].as_array_mut().unwrap().iter_mut().map(|r| r.as_object_mut().unwrap().remove(field).expect(field)).collect()
+    };
     // The per-pass device times: null on the cpu engine and on adapters without timestamp queries, else one
     // positive time per step pass (lavapipe has them).
-    let device_times: Vec<serde_json::Value> =
-        b["rows"].as_array_mut().unwrap().iter_mut().map(|r| r.as_object_mut().unwrap().remove("pass_device_ms").expect("pass_device_ms")).collect();
+    let device_times = take("pass_device_ms");
     // The host's recording time per step: null on the cpu engine, which records nothing.
-    let record_us: Vec<serde_json::Value> = b["rows"]
-        .as_array_mut()
-        .unwrap()
-        .iter_mut()
-        .map(|r| r.as_object_mut().unwrap().remove("host_record_us_per_step").expect("host_record_us_per_step"))
-        .collect();
+    let record_us = take("host_record_us_per_step");
     all_finite(&b, "bench");
     for ((us, e), r) in record_us.iter().zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
         if e == "cpu" {
