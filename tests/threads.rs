@@ -67,14 +67,16 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
     assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
 }
 
-/// The force loop's hourglass term runs four pairs at a time, compiled for AVX2 where the CPU has it and
-/// for the baseline (SSE2) otherwise; both do the same IEEE operations, so the state after 30 steps of the
-/// stabilised scripted-failure bar is the same to the last bit. (Other tests of this binary running
-/// meanwhile take the baseline while it is forced: the same results, by what this checks.)
+/// The force loop's stabilisation terms (hourglass and viscosity) run four pairs at a time, compiled for
+/// AVX2 where the CPU has it and for the baseline (SSE2) otherwise; both do the same IEEE operations, so
+/// the state after 30 steps of the stabilised scripted-failure bar, with viscosity, is the same to the
+/// last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
+/// results, by what this checks.)
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
-    let (scene, st, _) = common::scripted_failure_with(2, &["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""]);
-    assert!(scene.numerics.hourglass > 0.0, "the check needs the hourglass term on");
+    let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2", "bar.length=\"6 mm\""];
+    let (scene, st, _) = common::scripted_failure_with(2, &sets);
+    assert!(scene.numerics.hourglass > 0.0 && scene.numerics.viscosity_on(), "the check needs both terms on");
     let run = |baseline: bool| -> State {
         ringsph::engine::cpu::use_baseline_simd(baseline);
         let mut e = CpuEngine::new(scene.clone());

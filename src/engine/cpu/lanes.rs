@@ -1,4 +1,5 @@
-//! Four half pairs at a time: the hourglass force of the force loop (SPEC §12, ~60 operations a pair) on
+//! Four half pairs at a time: the stabilisation forces of the force loop (SPEC §12: the hourglass force,
+//! ~60 operations a pair, and the viscosity, two square roots, two divisions and a branch a pair) on
 //! lanes of `[f64; 4]`, which the compiler turns into vector instructions (one AVX2 register a lane set
 //! where the CPU has it, [`run_block`]). The loops' lighter terms (the internal force, the deformation and
 //! XSPH sums) stay one pair at a time: in lanes they gained nothing (measured), being bound by their loads
@@ -50,6 +51,18 @@ impl L {
     #[inline(always)]
     fn zip(self, o: L, f: impl Fn(f64, f64) -> f64) -> L {
         L::from_fn(|k| f(self.0[k], o.0[k]))
+    }
+
+    /// `sqrt` lane by lane (correctly rounded, as `f64::sqrt`).
+    #[inline(always)]
+    pub(super) fn sqrt(self) -> L {
+        L::from_fn(|k| self.0[k].sqrt())
+    }
+
+    /// Lane `k` of `self` where `keep(k)`, else `+0.0`.
+    #[inline(always)]
+    pub(super) fn keep_where(self, keep: impl Fn(usize) -> bool) -> L {
+        L::from_fn(|k| if keep(k) { self.0[k] } else { 0.0 })
     }
 }
 
@@ -154,6 +167,12 @@ pub(super) fn mat_vec(m: &M, v: &V) -> V {
 #[inline(always)]
 pub(super) fn dot(a: &V, b: &V) -> L {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `-a`.
+#[inline(always)]
+pub(super) fn neg_v(a: V) -> V {
+    [-a[0], -a[1], -a[2]]
 }
 
 /// `a.norm_squared()`, as nalgebra forms it (`0 + a.dot(a)`).

@@ -310,17 +310,8 @@ impl BlockLoop for ForceLoop<'_> {
                 let zero = [L::splat(0.0); 3];
                 let (s_j, s_i) = match &ri {
                     Some(ri) => {
-                        let mut s = zero;
-                        if stab.hourglass_on() {
-                            s = lanes::add_v(s, stab.hourglass(sc, u, h, ri, &js, w));
-                        }
-                        for (k, &j) in js.iter().enumerate().take(n) {
-                            if let Some(vis) = stab.viscosity(sc, topo, u, v, ri, j, row.g[start + k]) {
-                                for c in 0..3 {
-                                    s[c].0[k] += vis[c];
-                                }
-                            }
-                        }
+                        let g = std::array::from_fn(|k| row.g[at(k)]);
+                        let s = stab.forces(sc, u, v, h, ri, &js, w, &g);
                         (lanes::scale_v(s, volj), lanes::scale_v(s, voli))
                     }
                     None => (zero, zero),

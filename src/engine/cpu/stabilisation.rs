@@ -1,11 +1,10 @@
-//! The stabilisation pair forces of the force pass (SPEC §12): hourglass penalty (`hourglass_pair`, four
-//! half pairs at a time) and artificial viscosity, with their per-material constants.
+//! The stabilisation pair forces of the force pass (SPEC §12): hourglass penalty (`hourglass_pair`) and
+//! artificial viscosity (`viscosity_pair`), four half pairs at a time, with their per-material constants.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::pairs::Topology;
 use super::lanes::{self, L, LANES, V};
-use crate::physics::stabilisation::viscosity_pair;
 use crate::scene::Scene;
 
 /// The stabilisation pair forces of a scene (SPEC §12) with their per-material constants.
@@ -19,6 +18,9 @@ pub(super) struct Stabilisation<'a> {
     youngs: &'a [f64],
     /// Longitudinal wave speed per material at its reference density.
     wave_speed: Vec<f64>,
+    /// Every material has the same reference density and wave speed (the rings' one material; the bars'
+    /// defect differs in its hardening only): the viscosity's pair means are the lower particle's, exactly.
+    same_wave_speed: bool,
 }
 
 impl<'a> Stabilisation<'a> {
@@ -31,6 +33,10 @@ impl<'a> Stabilisation<'a> {
             same_youngs: youngs.iter().all(|&e| e == youngs[0]),
             youngs,
             wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
+            same_wave_speed: sc.materials.iter().all(|m| {
+                let m0 = &sc.materials[0];
+                m.density == m0.density && m.longitudinal_wave_speed(m.density) == m0.longitudinal_wave_speed(m0.density)
+            }),
         }
     }
 
@@ -41,47 +47,58 @@ impl<'a> Stabilisation<'a> {
         Row { x: topo.x(i), u: u[i], v: v[i], h: h[i], youngs: self.youngs[mi], density: sc.materials[mi].density, wave_speed: self.wave_speed[mi] }
     }
 
-    /// The hourglass force on `i` from the half pairs `(i, js[k])` of the lanes `k`, per unit `V_i V_j` (the
-    /// force on `i` is this times `V_i V_j`; on `j`, its negative times `V_i V_j`: the term is antisymmetric),
-    /// with `ri` the [`Stabilisation::row`] of `i`: `hourglass_pair` lane by lane, operation for operation.
-    /// Failed particles have no pairs, so none of them enters.
+    /// The stabilisation force on `i` from the half pairs `(i, js[k])` of the lanes `k`, per unit `V_i V_j`
+    /// (the force on `i` is this times `V_i V_j`; on `j`, its negative times `V_i V_j`: both terms are
+    /// antisymmetric): `0 + hourglass + viscosity`, the terms that are on, with `ri` the
+    /// [`Stabilisation::row`] of `i`, `w` the lanes' `Wt_ij` and `g` their `gradWt_ij`. Lane by lane it is
+    /// `hourglass_pair` and `viscosity_pair`, operation for operation, so results are those of one pair at a
+    /// time, bit for bit (tests below). The two share the current separation. Failed particles have no
+    /// pairs, so none of them enters.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    pub(super) fn hourglass(&self, sc: &Scene, u: &[Vector3<f64>], h: &[Matrix3<f64>], ri: &Row, js: &[usize; LANES], w: L) -> V {
+    pub(super) fn forces(&self, sc: &Scene, u: &[Vector3<f64>], v: &[Vector3<f64>], h: &[Matrix3<f64>], ri: &Row, js: &[usize; LANES], w: L, g: &[Vector3<f64>; LANES]) -> V {
         let x0j = [L::gather(js, |j| sc.x0[j][0]), L::gather(js, |j| sc.x0[j][1]), L::gather(js, |j| sc.x0[j][2])];
         let xij0 = lanes::sub_v(x0j, lanes::splat_v(&ri.x));
         let du = lanes::sub_v(lanes::vectors(u, js), lanes::splat_v(&ri.u));
-        let hsum = lanes::add_m(lanes::splat_m(&ri.h), lanes::matrices(h, js));
-        let e = if self.same_youngs { L::splat(ri.youngs) } else { L::gather(js, |j| 0.5 * (ri.youngs + self.youngs[sc.material[j] as usize])) };
-        // hourglass_pair(xij0, du, &hsum, 1.0, w, e, alpha): its `0.5 alpha vj` with `vj = 1` is `0.5 alpha`.
+        // `x_j - x_i`, current.
         let xij = lanes::add_v(xij0, du);
-        let dev = lanes::sub_v(lanes::mat_vec(&hsum, &xij0), lanes::scale_v(du, L::splat(2.0)));
-        let dot = lanes::dot(&dev, &xij);
-        let k = L::splat(0.5 * self.hourglass) * w * e * dot / (lanes::norm_squared(&xij0) * lanes::norm_squared(&xij));
-        lanes::scale_v([-xij[0], -xij[1], -xij[2]], k)
-    }
-
-    /// Whether the hourglass term is on (else [`Stabilisation::hourglass`] is not called).
-    pub(super) fn hourglass_on(&self) -> bool {
-        self.hourglass > 0.0
-    }
-
-    /// The viscosity force on `i` from the pair `(i, j)` per unit `V_i V_j` (antisymmetric, as the hourglass
-    /// force), `None` where the viscosity is off.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    pub(super) fn viscosity(&self, sc: &Scene, topo: &Topology, u: &[Vector3<f64>], v: &[Vector3<f64>], ri: &Row, j: usize, gw: Vector3<f64>) -> Option<Vector3<f64>> {
-        let [a, b] = self.viscosity;
-        if a <= 0.0 && b <= 0.0 {
-            return None;
+        let mut s = [L::splat(0.0); 3];
+        if self.hourglass > 0.0 {
+            let hsum = lanes::add_m(lanes::splat_m(&ri.h), lanes::matrices(h, js));
+            let e = if self.same_youngs { L::splat(ri.youngs) } else { L::gather(js, |j| 0.5 * (ri.youngs + self.youngs[sc.material[j] as usize])) };
+            // hourglass_pair(xij0, du, &hsum, 1.0, w, e, alpha): its `0.5 alpha vj` with `vj = 1` is `0.5 alpha`.
+            let dev = lanes::sub_v(lanes::mat_vec(&hsum, &xij0), lanes::scale_v(du, L::splat(2.0)));
+            let dot = lanes::dot(&dev, &xij);
+            let k = L::splat(0.5 * self.hourglass) * w * e * dot / (lanes::norm_squared(&xij0) * lanes::norm_squared(&xij));
+            s = lanes::add_v(s, lanes::scale_v(lanes::neg_v(xij), k));
         }
-        let xij0 = topo.x(j) - ri.x;
-        let du = u[j] - ri.u;
-        let mj = sc.material[j] as usize;
-        let rho0 = 0.5 * (ri.density + sc.materials[mj].density);
-        let c = 0.5 * (ri.wave_speed + self.wave_speed[mj]);
-        // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
-        Some(viscosity_pair(-(xij0 + du), ri.v - v[j], -gw.norm(), 1.0, rho0, c, sc.numerics.h, a, b))
+        let [a, b] = self.viscosity;
+        if a > 0.0 || b > 0.0 {
+            // viscosity_pair(x_i - x_j, v_i - v_j, -|gradWt|, 1.0, rho0, c, h, a, b), with the pair's means of
+            // the reference density and the wave speed (the lower particle's where all materials share them).
+            let x = lanes::neg_v(xij);
+            let vij = lanes::sub_v(lanes::splat_v(&ri.v), lanes::vectors(v, js));
+            let (rho0, c) = if self.same_wave_speed {
+                (L::splat(ri.density), L::splat(ri.wave_speed))
+            } else {
+                let mat = |j: usize| sc.material[j] as usize;
+                (L::gather(js, |j| 0.5 * (ri.density + sc.materials[mat(j)].density)), L::gather(js, |j| 0.5 * (ri.wave_speed + self.wave_speed[mat(j)])))
+            };
+            let vr = lanes::dot(&vij, &x);
+            let r2 = lanes::norm_squared(&x);
+            let hk = sc.numerics.h;
+            let mu = L::splat(hk) * vr / (r2 + L::splat(0.01 * hk * hk));
+            let pi_rho = L::splat(-a) * c * mu + L::splat(b) * mu * mu;
+            let gv = [L::from_fn(|k| g[k].x), L::from_fn(|k| g[k].y), L::from_fn(|k| g[k].z)];
+            // dWt/dr from the raw gradient: gradWt = dWt/dr (X_i - X_j)/r, so dWt/dr = -|gradWt| (dW/dr <= 0).
+            let dwdr = -lanes::norm_squared(&gv).sqrt();
+            let f = rho0 * pi_rho * dwdr / r2.sqrt();
+            // Only approaching pairs (`v_ij . x_ij < 0`); the others add `+0`, as viscosity_pair's zero does.
+            let [v0, v1, v2] = lanes::scale_v(lanes::neg_v(x), f);
+            let approaching = |k: usize| vr.0[k] < 0.0;
+            s = lanes::add_v(s, [v0.keep_where(approaching), v1.keep_where(approaching), v2.keep_where(approaching)]);
+        }
+        s
     }
 }
 
@@ -99,46 +116,74 @@ pub(super) struct Row {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::stabilisation::hourglass_pair;
+    use crate::physics::stabilisation::{hourglass_pair, viscosity_pair};
 
-    /// The four-lane hourglass force is `hourglass_pair` of each lane's pair, bit for bit, on a bar with
-    /// displacements and displacement gradients of mixed magnitudes.
+    /// The four-lane stabilisation force is `0 + hourglass_pair + viscosity_pair` of each lane's pair, bit for
+    /// bit (the scalar loop's `0 + hourglass`, then `+= viscosity`, zero for pairs not approaching), on a bar
+    /// with displacements, velocities and displacement gradients of mixed magnitudes: each term alone and
+    /// both, with the materials' shared constants and with a defect of its own stiffness and density (the
+    /// gathered means).
     #[test]
-    fn hourglass_lanes_are_hourglass_pair_bit_for_bit() {
-        let sc = crate::config::Config::shipped("bar-5k", &[]).unwrap().build_scene();
-        let n = sc.len();
+    fn stabilisation_lanes_are_the_pair_functions_bit_for_bit() {
         let wobble = |i: usize, c: usize| ((i * 7 + c * 13) as f64 * 0.37).sin() * 10f64.powi((i + c) as i32 % 5 - 6);
-        let u: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::from_fn(|c, _| wobble(i, c))).collect();
-        let h: Vec<Matrix3<f64>> = (0..n).map(|i| Matrix3::from_fn(|r, c| wobble(i + r, c + 3) * 1e4)).collect();
-        let shipped: Vec<f64> = sc.materials.iter().map(|m| m.youngs_modulus()).collect();
-        // The bar's two materials (the defect's differs in hardening only) share E: the lanes take the lower
-        // particle's; with the defect's E changed, they gather the pair's mean.
-        let stiffer_defect = vec![shipped[0], 1.1 * shipped[1]];
-        let (mut checked, mut mixed) = (0, 0);
-        let x = |j: usize| super::super::v3(&sc.x0[j]);
-        for (youngs, same) in [(&shipped, true), (&stiffer_defect, false)] {
-            let stab = Stabilisation::of(&sc, youngs);
-            assert!(stab.hourglass_on(), "bar-5k ships with hourglass control");
-            assert_eq!(stab.same_youngs, same);
-            for i in (0..n).step_by(97) {
-                let ei = youngs[sc.material[i] as usize];
-                let ri = Row { x: x(i), u: u[i], v: Vector3::zeros(), h: h[i], youngs: ei, density: 0.0, wave_speed: 0.0 };
-                let js: Vec<usize> = sc.pairs.row(i).map(|(_, j)| j).collect();
-                for chunk in js.chunks(LANES) {
-                    let lanes_js: [usize; LANES] = std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)]);
-                    let w = L(std::array::from_fn(|k| 0.3 + 0.1 * k as f64));
-                    let got = stab.hourglass(&sc, &u, &h, &ri, &lanes_js, w);
-                    for (k, &j) in chunk.iter().enumerate() {
-                        let e = 0.5 * (ei + youngs[sc.material[j] as usize]);
-                        let want = hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
-                        assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j})");
-                        checked += 1;
-                        mixed += usize::from(sc.material[i] != sc.material[j]);
+        let (mut checked, mut mixed, mut approaching) = (0, 0, 0);
+        for (hourglass, viscosity) in [("0.3", "0"), ("0", "1"), ("0.3", "1")] {
+            let set = [format!("numerics.hourglass={hourglass}"), format!("numerics.viscosity_alpha={viscosity}"), format!("numerics.viscosity_beta={viscosity}")];
+            let shipped_scene = crate::config::Config::shipped("bar-5k", &set).unwrap().build_scene();
+            let mut denser_defect = shipped_scene.clone();
+            denser_defect.materials[1].density *= 1.05;
+            let n = shipped_scene.len();
+            let u: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::from_fn(|c, _| wobble(i, c))).collect();
+            // Velocities of either sign along every direction, so that some pairs approach and some part.
+            let v: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::from_fn(|c, _| wobble(i + 3, c + 1) * 1e6)).collect();
+            let h: Vec<Matrix3<f64>> = (0..n).map(|i| Matrix3::from_fn(|r, c| wobble(i + r, c + 3) * 1e4)).collect();
+            let shipped: Vec<f64> = shipped_scene.materials.iter().map(|m| m.youngs_modulus()).collect();
+            // The bar's two materials (the defect's differs in hardening only) share E, density and wave speed:
+            // the lanes take the lower particle's; with the defect's changed, they gather the pair's means.
+            let stiffer_defect = vec![shipped[0], 1.1 * shipped[1]];
+            for (sc, youngs, same) in [(&shipped_scene, &shipped, true), (&denser_defect, &stiffer_defect, false)] {
+                let stab = Stabilisation::of(sc, youngs);
+                assert!(stab.on);
+                assert_eq!((stab.same_youngs, stab.same_wave_speed), (same, same));
+                let spline = crate::physics::kernel::Spline::new(sc.numerics.h);
+                let x = |j: usize| super::super::v3(&sc.x0[j]);
+                for i in (0..n).step_by(97) {
+                    let mi = sc.material[i] as usize;
+                    let ei = youngs[mi];
+                    let ri = Row { x: x(i), u: u[i], v: v[i], h: h[i], youngs: ei, density: sc.materials[mi].density, wave_speed: stab.wave_speed[mi] };
+                    let js: Vec<usize> = sc.pairs.row(i).map(|(_, j)| j).collect();
+                    for chunk in js.chunks(LANES) {
+                        let lanes_js: [usize; LANES] = std::array::from_fn(|k| chunk[k.min(chunk.len() - 1)]);
+                        let w = L(std::array::from_fn(|k| 0.3 + 0.1 * k as f64));
+                        let d: Vec<Vector3<f64>> = lanes_js.iter().map(|&j| x(i) - x(j)).collect();
+                        let (mut ws, mut gs) = (vec![0.0; LANES], vec![Vector3::zeros(); LANES]);
+                        spline.rows(&d, &mut ws, &mut gs);
+                        let g: [Vector3<f64>; LANES] = std::array::from_fn(|k| gs[k]);
+                        let got = stab.forces(sc, &u, &v, &h, &ri, &lanes_js, w, &g);
+                        for (k, &j) in chunk.iter().enumerate() {
+                            let mj = sc.material[j] as usize;
+                            let mut want = Vector3::zeros();
+                            if stab.hourglass > 0.0 {
+                                let e = 0.5 * (ei + youngs[mj]);
+                                want += hourglass_pair(x(j) - ri.x, u[j] - ri.u, &(ri.h + h[j]), 1.0, w.0[k], e, stab.hourglass);
+                            }
+                            if stab.viscosity != [0.0, 0.0] {
+                                let rho0 = 0.5 * (ri.density + sc.materials[mj].density);
+                                let c = 0.5 * (ri.wave_speed + stab.wave_speed[mj]);
+                                let [a, b] = stab.viscosity;
+                                let f = viscosity_pair(-((x(j) - ri.x) + (u[j] - ri.u)), ri.v - v[j], -g[k].norm(), 1.0, rho0, c, sc.numerics.h, a, b);
+                                approaching += usize::from(f != Vector3::zeros());
+                                want += f;
+                            }
+                            assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j}), hourglass {hourglass}, viscosity {viscosity}");
+                            checked += 1;
+                            mixed += usize::from(sc.material[i] != sc.material[j]);
+                        }
                     }
                 }
             }
         }
-        assert!(checked > 2000 && mixed > 0, "{checked} pairs checked, {mixed} of them across the defect's edge");
-        println!("{checked} pairs checked, {mixed} of them across the defect's edge");
+        assert!(checked > 6000 && mixed > 0 && approaching > 1000, "{checked} pairs checked, {mixed} of them across the defect's edge, {approaching} approaching");
+        println!("{checked} pairs checked, {mixed} of them across the defect's edge, {approaching} with a viscous force");
     }
 }
