@@ -6,7 +6,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use crate::analysis::divergence::{check_energy, check_state, Divergence};
-use crate::analysis::{necks, ring_means, series_row, EnergyLedger, SeriesRow};
+use crate::analysis::{necks, ring_means, series_row_without_zero_energy, zero_energy, EnergyLedger, SeriesRow};
 use crate::bench::hardware::memtrace;
 use crate::config::Config;
 use crate::engine::{Engine, EngineKind, State};
@@ -154,41 +154,42 @@ impl RunState {
     fn first_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, out: &std::path::Path) -> std::io::Result<(Series, Recorder)> {
         let header = SeriesRow::header(scene);
         let mut series = Series::create(out, &header)?;
-        self.row(scene, state, bins)?;
-        series.row(&self.rows[0])?;
         let mut recorder = Recorder::create(out, scene, cfg.frame_every, &header)?;
-        recorder.series(&self.rows[0])?;
-        recorder.good(scene, state)?;
+        let (mut rest, _) = self.begin_row(cfg, scene, state)?;
+        rest.record = true; // the first row is not checked for divergence (its residual is zero)
+        let done = rest.form(scene, state, bins, &mut series, &mut recorder)?;
+        self.end_row(done);
         Ok((series, recorder))
     }
 
-    /// An output row at `state` (step `done`): the row, written to series.csv and the recording, the next
-    /// row's step set; `Some` where the energy residual says the run diverged (the state then not recorded).
-    fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
+    /// An output row at `state` (step `done`), first what the run's next decisions need: the series row
+    /// without its zero-energy columns, its energy residual, the failure history, the next row's step;
+    /// `Some` divergence where the residual says the run diverged. The rest of the row ([`RowRest::form`],
+    /// then [`RunState::end_row`]) needs only the state: the run forms it while the engine takes its next
+    /// steps where the engine runs them on a device of its own ([`Engine::overlaps_rows`]).
+    fn begin_row(&mut self, cfg: &Config, scene: &Scene, state: &State) -> std::io::Result<(RowRest, Option<Divergence>)> {
         self.next_row = self.done + self.chunk;
-        let residual = self.row(scene, state, bins)?;
-        series.row(self.rows.last().unwrap())?;
-        recorder.series(self.rows.last().unwrap())?;
-        if let Some(d) = check_energy(scene, state, residual, cfg.max_energy_residual) {
-            return Ok(Some(d));
-        }
-        recorder.good(scene, state)?;
-        Ok(None)
-    }
-
-    /// The output row of `state`: appended to the rows, the failure history and (rings) the ep rows.
-    /// Returns the row's energy residual.
-    fn row(&mut self, scene: &Scene, state: &State, bins: &necks::Bins) -> std::io::Result<f64> {
-        let row = series_row(scene, state, self.intact);
+        let row = series_row_without_zero_energy(scene, state, self.intact);
         let residual = self.ledger.add(&row);
-        self.rows.push(row.values(scene, residual));
         self.failure_log.output_row(state)?;
         self.max_temperature = state.temp.iter().copied().fold(self.max_temperature, f64::max);
-        if matches!(scene.kind, SceneKind::Ring { .. }) {
-            self.ep_rows.push((state.time, necks::profile(scene, state, bins).ep_mean));
-        }
         (self.fragments, self.failed_particles) = (row.fragments, row.failed_particles);
-        Ok(residual)
+        let diverged = check_energy(scene, state, residual, cfg.max_energy_residual);
+        Ok((RowRest { row, residual, record: diverged.is_none() }, diverged))
+    }
+
+    /// [`RunState::begin_row`], [`RowRest::form`] and [`RunState::end_row`] in one.
+    fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
+        let (rest, diverged) = self.begin_row(cfg, scene, state)?;
+        let done = rest.form(scene, state, bins, series, recorder)?;
+        self.end_row(done);
+        Ok(diverged)
+    }
+
+    /// Appends a formed row ([`RowRest::form`]) to the rows (rings: and its ep per bin).
+    fn end_row(&mut self, (values, ep): FormedRow) {
+        self.rows.push(values);
+        self.ep_rows.extend(ep);
     }
 
     /// Rings: the means at the last stop before 40 us, and at the first after it the interpolated measurement.
@@ -212,6 +213,35 @@ impl RunState {
     }
 }
 
+/// A formed output row: its values and (rings) `(t, ep per bin)` of the neck profile.
+type FormedRow = (Vec<f64>, Option<(f64, Vec<f64>)>);
+
+/// The part of an output row that needs only the state ([`RunState::begin_row`]): the zero-energy columns,
+/// the row written to series.csv and the recording, the state recorded (unless the run diverged there),
+/// and for rings the neck profile's ep per bin.
+struct RowRest {
+    row: SeriesRow,
+    residual: f64,
+    /// Record the state (frames, run.mcap): not where the run diverged.
+    record: bool,
+}
+
+impl RowRest {
+    /// Forms and writes the rest of the row, for [`RunState::end_row`].
+    fn form(self, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<FormedRow> {
+        let mut row = self.row;
+        (row.zero_energy_mean, row.zero_energy_max) = zero_energy(scene, state);
+        let values = row.values(scene, self.residual);
+        series.row(&values)?;
+        recorder.series(&values)?;
+        if self.record {
+            recorder.good(scene, state)?;
+        }
+        let ep = matches!(scene.kind, SceneKind::Ring { .. }).then(|| (state.time, necks::profile(scene, state, bins).ep_mean));
+        Ok((values, ep))
+    }
+}
+
 /// Runs a validated case to its end time (or `opts.steps`), writing `config.toml`, `series.csv`,
 /// `summary.json`, `failures.csv`, `first_failure.csv`, `profile.csv`, `run.mcap`, `run.pvd`, `frames/` (and for rings `ep_bins.csv`) into `opts.out`. I/O errors are returned as messages.
 pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
@@ -222,6 +252,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 /// `opts.out`; `opts.steps` then counts from the run's start).
 pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
+    let forced_overlap = overlap_setting()?;
     let scene = Arc::new(cfg.build_scene());
     memtrace("scene built");
     std::fs::create_dir_all(&opts.out).map_err(io)?;
@@ -288,24 +319,32 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         checkpoint::write(&opts.out, &config_toml, engine_name, state, rs).map(|_| ())
     };
 
-    let mut status = "completed";
-    let mut message = None;
-    let mut diverged: Option<Divergence> = None;
-    loop {
-        let left = steps_left(rs.done, state.time, rs.dt);
-        if left == 0 {
-            break;
-        }
-        let mut n = (rs.next_row - rs.done).min(left);
+    // The steps of the next advance from `state`: to the next output row, at most what is left.
+    let next_steps = |rs: &RunState, state: &State| {
+        let mut n = (rs.next_row - rs.done).min(steps_left(rs.done, state.time, rs.dt));
         // Rings: stop at the last step before the measurement time and at the first after it.
         if is_ring && rs.measured.is_none() {
             n = ring_stop(n, state.time, rs.dt);
         }
+        n
+    };
+    let overlap = forced_overlap.unwrap_or_else(|| engine.overlaps_rows());
+
+    let mut status = "completed";
+    let mut message = None;
+    let mut diverged: Option<Divergence> = None;
+    // Steps of the next advance already started (at the last output row, before the row was formed).
+    let mut ahead = 0;
+    loop {
+        if steps_left(rs.done, state.time, rs.dt) == 0 {
+            break;
+        }
+        let n = next_steps(&rs, &state);
         let at = (state.time, state.step, rs.dt);
         // No host copy while the engine steps (the cpu engine's neighbour-loop scratch), and one at a time
         // (the 366k bar's is ~0.16 GB).
         drop(std::mem::take(&mut state));
-        rs.watch.advance(&mut *engine, &scene, n, at, &mut rs.failure_log)?;
+        rs.watch.advance(&mut *engine, &scene, n, at, &mut rs.failure_log, std::mem::take(&mut ahead))?;
         rs.done += n;
         memtrace("steps (no host copy)");
         state = engine.observe();
@@ -332,8 +371,11 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 save(&mut rs, &state).map_err(io)?;
             }
         }
-        if let Some(d) = rs.output_row(cfg, &scene, &state, &bins, &mut series, &mut recorder).map_err(io)? {
-            diverged = Some(d);
+        let (rest, d) = rs.begin_row(cfg, &scene, &state).map_err(io)?;
+        if d.is_some() {
+            let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder).map_err(io)?;
+            rs.end_row(done);
+            diverged = d;
             break;
         }
         if cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every {
@@ -343,6 +385,14 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             rs.last_dt_update = rs.done;
         }
         let stop = flag.load(Ordering::SeqCst);
+        if overlap && !end && !stop {
+            // The next advance's first steps (up to its first failure check) go to the device now, and the
+            // row is formed while it takes them; the advance then goes on from there.
+            ahead = rs.watch.first_check(next_steps(&rs, &state));
+            engine.start_advance(ahead)?;
+        }
+        let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder).map_err(io)?;
+        rs.end_row(done);
         if at_row && (stop || (end && opts.steps.is_some()) || checkpoint_at.is_some_and(|t| state.time >= t)) {
             recorder.flush().map_err(io)?;
             rs.recorded = recorder.mark();
@@ -372,6 +422,19 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     finish::finish(cfg, &opts.out, &scene, state, rs, series, recorder, &bins, ending)
 }
 
+/// Whether the run starts the next steps before it forms an output row, where the environment's
+/// `RINGSPH_OVERLAP_ROWS` says (`1`: on, `0`: off, on any engine; results are the same either way, to the
+/// bit, only when the work is done changes); `None`: as the engine has it ([`Engine::overlaps_rows`]).
+fn overlap_setting() -> Result<Option<bool>, String> {
+    match std::env::var("RINGSPH_OVERLAP_ROWS") {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) if v == "1" => Ok(Some(true)),
+        Ok(v) if v == "0" => Ok(Some(false)),
+        Ok(v) => Err(format!("RINGSPH_OVERLAP_ROWS = {v:?}: expected 1 (form output rows while the engine steps) or 0 (not)")),
+        Err(e) => Err(format!("RINGSPH_OVERLAP_ROWS: {e}")),
+    }
+}
+
 /// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
 /// engine's failure counter is cheap to read), the graph of active pairs is checked for a cut through the
 /// body (SPEC §11; `analysis::fracture::first_cut`). Stops looking once the first cut is found, but goes on
@@ -387,15 +450,27 @@ struct FractureWatch {
 }
 
 impl FractureWatch {
-    /// Advances `steps` from `(t0, step0)` at `dt`.
-    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, (t0, step0, dt): (f64, u64, f64), log: &mut FailureLog) -> Result<(), String> {
+    /// The steps of an advance of `steps` up to its first check (all of them where nothing can fail).
+    fn first_check(&self, steps: u64) -> u64 {
+        if self.on { self.check.min(steps) } else { steps }
+    }
+
+    /// Advances `steps` from `(t0, step0)` at `dt`, of which the first `started` were started already
+    /// (`Engine::start_advance`; 0 or [`FractureWatch::first_check`] of `steps`).
+    #[allow(clippy::too_many_arguments)]
+    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, (t0, step0, dt): (f64, u64, f64), log: &mut FailureLog, started: u64) -> Result<(), String> {
+        if started != 0 && started != self.first_check(steps) {
+            return Err(format!("run loop: {started} steps started ahead of an advance of {steps} (its first check is at {})", self.first_check(steps)));
+        }
         if !self.on {
-            return engine.advance(steps);
+            return engine.advance(steps - started);
         }
         let (mut done, mut t) = (0, t0);
         while done < steps {
             let k = self.check.min(steps - done);
-            engine.advance(k)?;
+            if done > 0 || started == 0 {
+                engine.advance(k)?;
+            }
             done += k;
             // The time as the engine accumulates it (so that it does not depend on how the steps are split).
             (0..k).for_each(|_| t += dt);

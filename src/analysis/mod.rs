@@ -100,6 +100,20 @@ fn mean_of(idx: &[u32], f: &[f64]) -> f64 {
 /// The series row of a state. Sums run in f64 on the host whatever the engine. `intact_fragments` is the
 /// fragment count of the uncut scene, used while no particle has failed (no pair can have gone).
 pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
+    let mut row = series_row_without_zero_energy(scene, st, intact_fragments);
+    (row.zero_energy_mean, row.zero_energy_max) = zero_energy(scene, st);
+    row
+}
+
+/// The zero-energy columns of a state's series row, `(mean, max)` of the pair deviation: the one part of the
+/// row that visits every pair (~5-8 ms for 7kv's 1.2M pairs on two cores).
+pub fn zero_energy(scene: &Scene, st: &State) -> (f64, f64) {
+    modes::deviation_stats(&modes::pair_deviation(scene, st), &[])
+}
+
+/// [`series_row`] without its zero-energy columns (NaN; [`zero_energy`] gives them): what the energy
+/// residual, and so the divergence check, needs.
+pub fn series_row_without_zero_energy(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
     let failed_particles = st.failed.iter().filter(|&&f| f).count();
     let fragments = if failed_particles == 0 { intact_fragments } else { fracture::fragments(scene, &st.active, 0.01) };
     let n = scene.len();
@@ -121,7 +135,7 @@ pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesR
         }
         SceneKind::Bar { .. } => None,
     };
-    let (zero_energy_mean, zero_energy_max) = modes::deviation_stats(&modes::pair_deviation(scene, st), &[]);
+    let (zero_energy_mean, zero_energy_max) = (f64::NAN, f64::NAN);
     let end_force = -scene.probes.moving_end.iter().map(|&i| scene.mass[i as usize] * st.acc[i as usize][0]).sum::<f64>();
     SeriesRow {
         t: st.time,

@@ -218,6 +218,22 @@ pub trait Engine {
     fn set_dt(&mut self, dt: f64);
     /// Advances `steps` full steps.
     fn advance(&mut self, steps: u64) -> Result<(), String>;
+    /// [`Engine::advance`], returning as soon as the steps are under way where they run on a device of their
+    /// own (the gpu engine: submitted, not waited for; any later call waits for them as it needs); the
+    /// engine's state is then that after the steps, as after `advance`. The run starts the steps after an
+    /// output row this way and forms the row while the device takes them ([`Engine::overlaps_rows`]). The
+    /// default is `advance` itself.
+    fn start_advance(&mut self, steps: u64) -> Result<(), String> {
+        self.advance(steps)
+    }
+    /// Whether a run should start the next steps before it forms an output row ([`Engine::start_advance`]):
+    /// where the steps run on a device of their own, a hardware GPU, so that the host's work on the row does
+    /// not leave the device idle. Not on the cpu engine, nor on software adapters (lavapipe, llvmpipe),
+    /// whose "device" is the host's own cores (and where the host copy of the state would then be held while
+    /// the steps run).
+    fn overlaps_rows(&self) -> bool {
+        false
+    }
     /// Runs a single pass on the current state (tests, benchmarks).
     fn run_pass(&mut self, pass: Pass);
     /// Blocks until all work handed to the engine has completed (for timing).

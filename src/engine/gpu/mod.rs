@@ -331,6 +331,16 @@ impl Engine for GpuEngine {
     }
 
     fn advance(&mut self, steps: u64) -> Result<(), String> {
+        self.start_advance(steps)?;
+        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("gpu engine: {e}"))?;
+        Ok(())
+    }
+
+    fn overlaps_rows(&self) -> bool {
+        self.gpu.info.device_type != wgpu::DeviceType::Cpu
+    }
+
+    fn start_advance(&mut self, steps: u64) -> Result<(), String> {
         let mut done = 0;
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         while done < steps {
@@ -363,7 +373,6 @@ impl Engine for GpuEngine {
                     .map_err(|e| format!("gpu engine: {e}"))?;
             }
         }
-        self.gpu.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| format!("gpu engine: {e}"))?;
         Ok(())
     }
 
