@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
 # (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them), `ringsph-gpu bench` on the cases and the whole 7kv
-# case on the gpu engine, writing everything (adapter, logs, bench.json, the run's summary.json,
+# case on the gpu engine (and 10 us of it with the output rows formed first, then while the device steps),
+# writing everything (adapter, logs, bench.json, the run's summary.json,
 # nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
 # and needs no network: it takes release binaries already built, from target/release (`cargo build
 # --release && cargo test --release --no-run`) or from BINS=DIR.
@@ -45,7 +46,7 @@ log() { echo "[$(( $(date +%s) - start ))s] $*" | tee -a "$OUT/gpu.log"; }
 if [ "${QUICK:-0}" = "1" ]; then
     tests=("${TESTS[0]}"); cases=(bar-5k:120); steps=8; t_test=240
 else
-    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:90 7kv:40); steps=100; t_test=50
+    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:80 7kv:35); steps=100; t_test=50
 fi
 { uname -a; nproc; date -u; echo "WGPU_BACKEND=${WGPU_BACKEND:-}"; } >"$OUT/machine.txt"
 if command -v nvidia-smi >/dev/null 2>&1; then
@@ -77,6 +78,20 @@ for c in "${cases[@]}"; do
     [ $rc -eq 0 ] || fails=$((fails + 1))
     grep -E "^(case|engine choice|[0-9]+ steps|host time|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
 done
+# What forming the output rows while the device steps gains (README "Engines"): 7kv to 10 us with a row
+# every 0.05 us (200 rows), the rows formed first and then while the device steps; their outputs must agree.
+if [ "${QUICK:-0}" != "1" ]; then
+    ov="$(mktemp -d)"
+    for o in 0 1; do
+        t0=$(date +%s%N)
+        RINGSPH_OVERLAP_ROWS=$o timeout 15 "$BIN" --case 7kv --engine gpu --end-time "10 us" --set 'output.interval="0.05 us"' --quiet --out "$ov/o$o" >"$OUT/run-7kv-overlap$o.log" 2>&1
+        rc=$?
+        log "7kv to 10 us, a row every 0.05 us, RINGSPH_OVERLAP_ROWS=$o: rc $rc, $(( ($(date +%s%N) - t0) / 1000000 )) ms"
+        [ $rc -eq 0 ] || fails=$((fails + 1))
+    done
+    if cmp -s "$ov/o0/series.csv" "$ov/o1/series.csv"; then log "overlap: series.csv identical"; else log "error: overlap: series.csv differs"; fails=$((fails + 1)); fi
+    rm -rf "$ov"
+fi
 # The ring target (issue 9: 7kv to 120 us in under 2 s on one GPU), the whole case through the runner as a
 # user runs it; its outputs (~230 MB of frames) go to a scratch folder, its summary.json and log to $OUT.
 if [ "${QUICK:-0}" = "1" ]; then run_args=(--steps 20); t_run=120; else run_args=(); t_run=60; fi
