@@ -6,7 +6,7 @@ use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use crate::analysis::divergence::{check_energy, check_state, Divergence};
-use crate::analysis::{necks, ring_means, series_row_without_zero_energy, zero_energy, EnergyLedger, SeriesRow};
+use crate::analysis::{energy_terms, necks, ring_means, series_row_of, zero_energy, EnergyLedger, EnergyTerms, SeriesRow};
 use crate::bench::hardware::memtrace;
 use crate::config::Config;
 use crate::engine::{Engine, EngineKind, State};
@@ -155,41 +155,41 @@ impl RunState {
         let header = SeriesRow::header(scene);
         let mut series = Series::create(out, &header)?;
         let mut recorder = Recorder::create(out, scene, cfg.frame_every, &header)?;
-        let (mut rest, _) = self.begin_row(cfg, scene, state)?;
+        let (mut rest, _) = self.begin_row(cfg, scene, state);
         rest.record = true; // the first row is not checked for divergence (its residual is zero)
-        let done = rest.form(scene, state, bins, &mut series, &mut recorder)?;
+        let done = rest.form(scene, state, bins, &mut series, &mut recorder, &mut self.failure_log)?;
         self.end_row(done);
         Ok((series, recorder))
     }
 
-    /// An output row at `state` (step `done`), first what the run's next decisions need: the series row
-    /// without its zero-energy columns, its energy residual, the failure history, the next row's step;
-    /// `Some` divergence where the residual says the run diverged. The rest of the row ([`RowRest::form`],
-    /// then [`RunState::end_row`]) needs only the state: the run forms it while the engine takes its next
-    /// steps where the engine runs them on a device of its own ([`Engine::overlaps_rows`]).
-    fn begin_row(&mut self, cfg: &Config, scene: &Scene, state: &State) -> std::io::Result<(RowRest, Option<Divergence>)> {
+    /// An output row at `state` (step `done`), first what the run's next decisions need: the energy terms,
+    /// the energy residual and the next row's step; `Some` divergence where the residual says the run
+    /// diverged. The rest of the row ([`RowRest::form`], then [`RunState::end_row`]) needs only the state and
+    /// the failure history: the run forms it while the engine takes its next steps where the engine runs them
+    /// on a device of its own ([`Engine::overlaps_rows`]).
+    fn begin_row(&mut self, cfg: &Config, scene: &Scene, state: &State) -> (RowRest, Option<Divergence>) {
         self.next_row = self.done + self.chunk;
-        let row = series_row_without_zero_energy(scene, state, self.intact);
-        let residual = self.ledger.add(&row);
-        self.failure_log.output_row(state)?;
-        self.max_temperature = state.temp.iter().copied().fold(self.max_temperature, f64::max);
-        (self.fragments, self.failed_particles) = (row.fragments, row.failed_particles);
+        let energy = energy_terms(scene, state);
+        let residual = self.ledger.add(&energy);
         let diverged = check_energy(scene, state, residual, cfg.max_energy_residual);
-        Ok((RowRest { row, residual, record: diverged.is_none() }, diverged))
+        (RowRest { energy, residual, intact: self.intact, record: diverged.is_none() }, diverged)
     }
 
     /// [`RunState::begin_row`], [`RowRest::form`] and [`RunState::end_row`] in one.
     fn output_row(&mut self, cfg: &Config, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<Option<Divergence>> {
-        let (rest, diverged) = self.begin_row(cfg, scene, state)?;
-        let done = rest.form(scene, state, bins, series, recorder)?;
+        let (rest, diverged) = self.begin_row(cfg, scene, state);
+        let done = rest.form(scene, state, bins, series, recorder, &mut self.failure_log)?;
         self.end_row(done);
         Ok(diverged)
     }
 
-    /// Appends a formed row ([`RowRest::form`]) to the rows (rings: and its ep per bin).
-    fn end_row(&mut self, (values, ep): FormedRow) {
-        self.rows.push(values);
-        self.ep_rows.extend(ep);
+    /// Takes in a formed row ([`RowRest::form`]): its values and (rings) ep per bin, its fragment and
+    /// failure counts, the hottest particle.
+    fn end_row(&mut self, done: FormedRow) {
+        self.rows.push(done.values);
+        self.ep_rows.extend(done.ep);
+        (self.fragments, self.failed_particles) = (done.fragments, done.failed_particles);
+        self.max_temperature = self.max_temperature.max(done.max_temperature);
     }
 
     /// Rings: the means at the last stop before 40 us, and at the first after it the interpolated measurement.
@@ -213,24 +213,36 @@ impl RunState {
     }
 }
 
-/// A formed output row: its values and (rings) `(t, ep per bin)` of the neck profile.
-type FormedRow = (Vec<f64>, Option<(f64, Vec<f64>)>);
+/// A formed output row ([`RowRest::form`]).
+struct FormedRow {
+    values: Vec<f64>,
+    /// Rings: `(t, ep per bin)` of the neck profile.
+    ep: Option<(f64, Vec<f64>)>,
+    fragments: usize,
+    failed_particles: usize,
+    /// The state's hottest particle [K].
+    max_temperature: f64,
+}
 
-/// The part of an output row that needs only the state ([`RunState::begin_row`]): the zero-energy columns,
-/// the row written to series.csv and the recording, the state recorded (unless the run diverged there),
-/// and for rings the neck profile's ep per bin.
+/// The part of an output row that needs only the state and the failure history ([`RunState::begin_row`]):
+/// the series row (the fragments where particles failed, the ring's means, the zero-energy columns), the
+/// failure history's record of the state, the row written to series.csv and the recording, the state
+/// recorded (unless the run diverged there), and for rings the neck profile's ep per bin.
 struct RowRest {
-    row: SeriesRow,
+    energy: EnergyTerms,
     residual: f64,
+    /// Fragments of the intact scene ([`RunState`]'s).
+    intact: usize,
     /// Record the state (frames, run.mcap): not where the run diverged.
     record: bool,
 }
 
 impl RowRest {
     /// Forms and writes the rest of the row, for [`RunState::end_row`].
-    fn form(self, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder) -> std::io::Result<FormedRow> {
-        let mut row = self.row;
+    fn form(self, scene: &Scene, state: &State, bins: &necks::Bins, series: &mut Series, recorder: &mut Recorder, log: &mut FailureLog) -> std::io::Result<FormedRow> {
+        let mut row = series_row_of(scene, state, self.intact, self.energy);
         (row.zero_energy_mean, row.zero_energy_max) = zero_energy(scene, state);
+        log.output_row(state)?;
         let values = row.values(scene, self.residual);
         series.row(&values)?;
         recorder.series(&values)?;
@@ -238,7 +250,8 @@ impl RowRest {
             recorder.good(scene, state)?;
         }
         let ep = matches!(scene.kind, SceneKind::Ring { .. }).then(|| (state.time, necks::profile(scene, state, bins).ep_mean));
-        Ok((values, ep))
+        let max_temperature = state.temp.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Ok(FormedRow { values, ep, fragments: row.fragments, failed_particles: row.failed_particles, max_temperature })
     }
 }
 
@@ -371,9 +384,9 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
                 save(&mut rs, &state).map_err(io)?;
             }
         }
-        let (rest, d) = rs.begin_row(cfg, &scene, &state).map_err(io)?;
+        let (rest, d) = rs.begin_row(cfg, &scene, &state);
         if d.is_some() {
-            let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder).map_err(io)?;
+            let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder, &mut rs.failure_log).map_err(io)?;
             rs.end_row(done);
             diverged = d;
             break;
@@ -391,7 +404,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             ahead = rs.watch.first_check(next_steps(&rs, &state));
             engine.start_advance(ahead)?;
         }
-        let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder).map_err(io)?;
+        let done = rest.form(&scene, &state, &bins, &mut series, &mut recorder, &mut rs.failure_log).map_err(io)?;
         rs.end_row(done);
         if at_row && (stop || (end && opts.steps.is_some()) || checkpoint_at.is_some_and(|t| state.time >= t)) {
             recorder.flush().map_err(io)?;

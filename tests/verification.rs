@@ -4,7 +4,7 @@ mod common;
 
 use common::{arc, interior, small_bar};
 use nalgebra::Matrix3;
-use ringsph::analysis::{series_row, waves, EnergyLedger};
+use ringsph::analysis::{energy_terms, waves, EnergyLedger};
 use ringsph::engine::cpu::CpuEngine;
 use ringsph::engine::{Engine, Pass, State};
 use ringsph::physics::damage::DamageParams;
@@ -171,12 +171,12 @@ fn elastic_pulse_travels_at_the_bar_speed() {
 fn energy_run(eng: &mut CpuEngine, scene: &Scene, steps: u64, every: u64) -> f64 {
     let mut ledger = EnergyLedger::default();
     let st = eng.snapshot();
-    ledger.add(&series_row(scene, &st, 1));
+    ledger.add(&energy_terms(scene, &st));
     let mut done = 0;
     while done < steps {
         eng.advance(every).unwrap();
         done += every;
-        ledger.add(&series_row(scene, &eng.snapshot(), 1));
+        ledger.add(&energy_terms(scene, &eng.snapshot()));
     }
     ledger.max_residual
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::{Row, Variant};
-use crate::analysis::{series_row_without_zero_energy, waves, EnergyLedger};
+use crate::analysis::{energy_terms, waves, EnergyLedger};
 use crate::config::{apply_override, Config};
 use crate::engine::cpu::CpuEngine;
 use crate::engine::gpu::GpuEngine;
@@ -100,13 +100,13 @@ struct Ledger<'a> {
 impl<'a> Ledger<'a> {
     fn new(scene: &'a Scene, start: &State, every: u64) -> Self {
         let mut ledger = EnergyLedger::default();
-        ledger.add(&series_row_without_zero_energy(scene, start, 1));
+        ledger.add(&energy_terms(scene, start));
         Ledger { scene, ledger, looks: 0, every, last: None }
     }
     fn look(&mut self, st: &State) {
         self.looks += 1;
         if self.looks.is_multiple_of(self.every) {
-            self.ledger.add(&series_row_without_zero_energy(self.scene, st, 1));
+            self.ledger.add(&energy_terms(self.scene, st));
         }
         self.last = Some(st.clone());
     }
@@ -114,7 +114,7 @@ impl<'a> Ledger<'a> {
     fn finish(mut self) -> (f64, u64, f64) {
         let (step, time) = self.last.as_ref().map_or((0, 0.0), |s| (s.step, s.time));
         if let Some(st) = self.last.take() {
-            self.ledger.add(&series_row_without_zero_energy(self.scene, &st, 1));
+            self.ledger.add(&energy_terms(self.scene, &st));
         }
         (self.ledger.max_residual, step, time)
     }

@@ -100,7 +100,7 @@ fn mean_of(idx: &[u32], f: &[f64]) -> f64 {
 /// The series row of a state. Sums run in f64 on the host whatever the engine. `intact_fragments` is the
 /// fragment count of the uncut scene, used while no particle has failed (no pair can have gone).
 pub fn series_row(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
-    let mut row = series_row_without_zero_energy(scene, st, intact_fragments);
+    let mut row = series_row_of(scene, st, intact_fragments, energy_terms(scene, st));
     (row.zero_energy_mean, row.zero_energy_max) = zero_energy(scene, st);
     row
 }
@@ -111,11 +111,21 @@ pub fn zero_energy(scene: &Scene, st: &State) -> (f64, f64) {
     modes::deviation_stats(&modes::pair_deviation(scene, st), &[])
 }
 
-/// [`series_row`] without its zero-energy columns (NaN; [`zero_energy`] gives them): what the energy
-/// residual, and so the divergence check, needs.
-pub fn series_row_without_zero_energy(scene: &Scene, st: &State, intact_fragments: usize) -> SeriesRow {
-    let failed_particles = st.failed.iter().filter(|&&f| f).count();
-    let fragments = if failed_particles == 0 { intact_fragments } else { fracture::fragments(scene, &st.active, 0.01) };
+/// The energies and works of a state's series row: all that its energy residual ([`EnergyLedger`]), and so
+/// the divergence check, needs.
+#[derive(Clone, Copy, Debug)]
+pub struct EnergyTerms {
+    pub kinetic: f64,
+    pub internal: f64,
+    pub plastic_work: f64,
+    pub external_work: f64,
+    pub stabilisation_work: f64,
+    /// The body force's part of `external_work` ([`body_force_work`]).
+    pub body_force_work: f64,
+}
+
+/// The [`EnergyTerms`] of a state (the columns of [`SeriesRow`] of the same names).
+pub fn energy_terms(scene: &Scene, st: &State) -> EnergyTerms {
     let n = scene.len();
     let kinetic = (0..n)
         .map(|i| {
@@ -128,6 +138,15 @@ pub fn series_row_without_zero_energy(scene: &Scene, st: &State, intact_fragment
     let body_force_work = body_force_work(scene, st);
     let external_work = st.wext.iter().sum::<f64>() + body_force_work;
     let stabilisation_work = st.wstab.iter().sum::<f64>();
+    EnergyTerms { kinetic, internal, plastic_work, external_work, stabilisation_work, body_force_work }
+}
+
+/// [`series_row`] from the state's [`energy_terms`], without its zero-energy columns (NaN; [`zero_energy`]
+/// gives them).
+pub fn series_row_of(scene: &Scene, st: &State, intact_fragments: usize, energy: EnergyTerms) -> SeriesRow {
+    let failed_particles = st.failed.iter().filter(|&&f| f).count();
+    let fragments = if failed_particles == 0 { intact_fragments } else { fracture::fragments(scene, &st.active, 0.01) };
+    let EnergyTerms { kinetic, internal, plastic_work, external_work, stabilisation_work, body_force_work } = energy;
     let ring = match scene.kind {
         SceneKind::Ring { .. } => {
             let (i1, i2) = st.loading.first().map_or((0.0, 0.0), |l| (l.i1, l.i2));
@@ -207,8 +226,8 @@ pub struct EnergyLedger {
 }
 
 impl EnergyLedger {
-    /// Adds a row; returns its residual.
-    pub fn add(&mut self, r: &SeriesRow) -> f64 {
+    /// Adds a row's energy terms ([`energy_terms`]); returns its residual.
+    pub fn add(&mut self, r: &EnergyTerms) -> f64 {
         let total = r.kinetic + r.internal;
         let work = r.external_work + r.stabilisation_work;
         let e0 = *self.start.get_or_insert(total - work);
