@@ -26,17 +26,16 @@ pub(super) struct Stabilisation<'a> {
 impl<'a> Stabilisation<'a> {
     pub(super) fn of(sc: &Scene, youngs: &'a [f64]) -> Self {
         let (hourglass, viscosity) = (sc.numerics.hourglass, sc.numerics.viscosity);
+        let wave_speed: Vec<f64> = sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect();
+        let same_wave_speed = sc.materials.iter().zip(&wave_speed).all(|(m, &c)| m.density == sc.materials[0].density && c == wave_speed[0]);
         Stabilisation {
             on: hourglass > 0.0 || sc.numerics.viscosity_on(),
             hourglass,
             viscosity,
             same_youngs: youngs.iter().all(|&e| e == youngs[0]),
             youngs,
-            wave_speed: sc.materials.iter().map(|m| m.longitudinal_wave_speed(m.density)).collect(),
-            same_wave_speed: sc.materials.iter().all(|m| {
-                let m0 = &sc.materials[0];
-                m.density == m0.density && m.longitudinal_wave_speed(m.density) == m0.longitudinal_wave_speed(m0.density)
-            }),
+            wave_speed,
+            same_wave_speed,
         }
     }
 
