@@ -8,9 +8,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
-use common::{cli, scratch};
+use common::{cli, mcap_messages, ok, scratch, summary, summary_but_wall};
 
 /// A 3 mm notched bar (768 particles) whose damage law is fast enough that particles fail from step 272 to
 /// step 326 of its 887; rows every 0.1 us (as tests/restart.rs).
@@ -40,23 +39,14 @@ const FAILING_RING: [&str; 16] = [
     "damage.weibull_sd=0.1",
 ];
 
-fn ok(cmd: &mut Command) {
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{:?}: {}", cmd, String::from_utf8_lossy(&out.stderr));
-}
-
 fn run(case: &[&str], engine: &str, overlap: &str, extra: &[&str], out: &Path) {
     ok(cli().env("RINGSPH_OVERLAP_ROWS", overlap).args(case).args(["--engine", engine, "--quiet"]).args(extra).arg("--out").arg(out));
 }
 
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
 /// Every output file of `a` is in `b`, byte for byte (summary.json without its wall-time fields; run.mcap
-/// by its messages where `mcap_messages`: a resumed run's file is laid out otherwise); returns the files
+/// by its messages where `by_messages`: a resumed run's file is laid out otherwise); returns the files
 /// compared.
-fn same_outputs(a: &Path, b: &Path, mcap_messages: bool) -> usize {
+fn same_outputs(a: &Path, b: &Path, by_messages: bool) -> usize {
     let mut files = 0;
     let mut dirs = vec![a.to_path_buf()];
     while let Some(d) = dirs.pop() {
@@ -69,18 +59,9 @@ fn same_outputs(a: &Path, b: &Path, mcap_messages: bool) -> usize {
             let rel = p.strip_prefix(a).unwrap();
             let other = b.join(rel);
             if rel == Path::new("summary.json") {
-                let (mut x, mut y) = (summary(a), summary(b));
-                for s in [&mut x, &mut y] {
-                    let m = s.as_object_mut().unwrap();
-                    m.remove("wall_s");
-                    m.remove("particle_steps_per_s");
-                }
-                assert_eq!(x, y, "summary.json differs");
-            } else if mcap_messages && rel == Path::new("run.mcap") {
-                let messages = |f: &Path| -> Vec<(String, u64, Vec<u8>)> {
-                    let bytes = std::fs::read(f).unwrap();
-                    mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned())).collect()
-                };
+                assert_eq!(summary_but_wall(a), summary_but_wall(b), "summary.json differs");
+            } else if by_messages && rel == Path::new("run.mcap") {
+                let messages = |f: &Path| mcap_messages(&std::fs::read(f).unwrap());
                 let (x, y) = (messages(&p), messages(&other));
                 assert!(x.len() > 2 && x == y, "run.mcap messages differ ({} and {})", x.len(), y.len());
             } else {

@@ -2,15 +2,11 @@
 
 mod common;
 
-use common::{cli, scratch};
+use common::{cli, scratch, summary};
 use ringsph::engine::Engine;
 
 /// A 4 mm bar-5k (about 1k particles) for quick CLI runs.
 const SMALL: [&str; 4] = ["--case", "bar-5k", "--set", "bar.length=\"4 mm\""];
-
-fn summary(dir: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json")).expect("json")
-}
 
 fn has_gpu_adapter() -> bool {
     !ringsph::engine::select::adapters().is_empty()

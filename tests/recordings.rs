@@ -17,6 +17,8 @@ use ringsph::output::mcap_file::{log_time, NS_PER_SIMULATED_S, PARTICLES, SERIES
 use ringsph::output::Summary;
 use ringsph::run::{run, RunOptions};
 
+use common::{mcap_messages as messages, Msg};
+
 /// The coarse 6 mm bar-5k (dx = 0.25 mm: 192 particles) with `sets`, to 2 us, frames every 0.5 us.
 fn config(sets: &[&str]) -> Config {
     let mut all = vec!["bar.dx=\"0.25 mm\"", "bar.length=\"6 mm\"", "model=model1", "numerics.preset=paper", "time.end=\"2 us\"", "output.frame_every=\"0.5 us\""];
@@ -36,14 +38,6 @@ fn series(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut lines = text.lines();
     let header = lines.next().unwrap().split(',').map(str::to_string).collect();
     (header, lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect())
-}
-
-/// A message of run.mcap: topic, log time, data.
-type Msg = (String, u64, Vec<u8>);
-
-/// All messages of a finished MCAP file (read strictly: both magics, every record).
-fn messages(bytes: &[u8]) -> Vec<Msg> {
-    mcap::MessageStream::new(bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned())).collect()
 }
 
 fn on<'a>(msgs: &'a [Msg], topic: &'a str) -> impl Iterator<Item = &'a Msg> + 'a {

@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::{cli, scratch};
+use common::{cli, mcap_messages, ok, scratch, summary, summary_but_wall, Msg};
 
 /// A 3 mm notched bar (768 particles) whose damage law is fast enough that particles fail from step 272 to
 /// step 326 of its 887; rows every 0.1 us.
@@ -27,31 +27,12 @@ const BAR: [&str; 10] = [
 /// A coarse 5 kV ring (388 particles) on its circuit, past the 40 us measurement; rows every 2 us (108 steps).
 const RING: [&str; 8] = ["--case", "5kv", "--set", "ring.dx=\"0.5 mm\"", "--end-time", "44 us", "--set", "output.interval=\"2 us\""];
 
-fn ok(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{:?}: {}", cmd, String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
 fn run(case: &[&str], engine: &str, extra: &[&str], out: &Path) {
     ok(cli().args(case).args(["--engine", engine, "--quiet"]).args(extra).arg("--out").arg(out));
 }
 
 fn resume(dir: &Path, extra: &[&str]) {
     ok(cli().arg("--resume").arg(dir).arg("--quiet").args(extra));
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-/// summary.json without its wall-time fields.
-fn summary_but_wall(dir: &Path) -> serde_json::Value {
-    let mut s = summary(dir);
-    let m = s.as_object_mut().unwrap();
-    m.remove("wall_s");
-    m.remove("particle_steps_per_s");
-    s
 }
 
 fn read(dir: &Path, name: &str) -> String {
@@ -67,12 +48,12 @@ fn assert_identical(a: &Path, b: &Path, files: &[&str]) {
 }
 
 /// run.mcap's messages `(topic, log time, payload)`, run.pvd, and every frames/ file `(name, bytes)`.
-type Recordings = (Vec<(String, u64, Vec<u8>)>, String, Vec<(String, Vec<u8>)>);
+type Recordings = (Vec<Msg>, String, Vec<(String, Vec<u8>)>);
 
 /// The recordings of a run.
 fn recordings(dir: &Path) -> Recordings {
     let bytes = std::fs::read(dir.join("run.mcap")).unwrap();
-    let msgs = mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned())).collect();
+    let msgs = mcap_messages(&bytes);
     let mut frames: Vec<(String, Vec<u8>)> =
         std::fs::read_dir(dir.join("frames")).unwrap().map(|e| e.unwrap().path()).map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())).collect();
     frames.sort();

@@ -11,6 +11,35 @@ pub fn cli() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_ringsph-gpu"))
 }
 
+/// Runs `cmd`, failing the test with its stderr unless it succeeds; returns its stdout.
+pub fn ok(cmd: &mut std::process::Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "{:?}: {}", cmd, String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A run directory's summary.json.
+pub fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json")).expect("json")
+}
+
+/// A run directory's summary.json without its wall-time fields.
+pub fn summary_but_wall(dir: &std::path::Path) -> serde_json::Value {
+    let mut s = summary(dir);
+    let m = s.as_object_mut().unwrap();
+    m.remove("wall_s");
+    m.remove("particle_steps_per_s");
+    s
+}
+
+/// A message of run.mcap: topic, log time, data.
+pub type Msg = (String, u64, Vec<u8>);
+
+/// All messages of a finished MCAP file (read strictly: both magics, every record).
+pub fn mcap_messages(bytes: &[u8]) -> Vec<Msg> {
+    mcap::MessageStream::new(bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.log_time, m.data.into_owned())).collect()
+}
+
 /// An empty scratch directory name for `name`, unique to this test process.
 pub fn scratch(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("ringsph-scratch-{}-{name}", std::process::id()));
