@@ -20,9 +20,11 @@ pub mod batch;
 pub mod checkpoint;
 mod finish;
 mod progress;
+mod watch;
 
 use checkpoint::Checkpoint;
 use progress::Progress;
+use watch::FractureWatch;
 use serde::{Deserialize, Serialize};
 
 /// How to run a case (the CLI's flags other than the config itself).
@@ -445,59 +447,5 @@ fn overlap_setting() -> Result<Option<bool>, String> {
         Ok(v) if v == "0" => Ok(Some(false)),
         Ok(v) => Err(format!("RINGSPH_OVERLAP_ROWS = {v:?}: expected 1 (form output rows while the engine steps) or 0 (not)")),
         Err(e) => Err(format!("RINGSPH_OVERLAP_ROWS: {e}")),
-    }
-}
-
-/// Detects the first cut when it happens: after every `check` steps in which some particle failed (the
-/// engine's failure counter is cheap to read), the graph of active pairs is checked for a cut through the
-/// body (SPEC §11; `analysis::fracture::first_cut`). Stops looking once the first cut is found, but goes on
-/// logging the checks with failures.
-#[derive(Serialize, Deserialize)]
-struct FractureWatch {
-    check: u64,
-    failures: u64,
-    /// `(time, cut sections)` of the first cut.
-    first: Option<(f64, Vec<f64>)>,
-    /// Whether anything can fail (damage on).
-    on: bool,
-}
-
-impl FractureWatch {
-    /// The steps of an advance of `steps` up to its first check (all of them where nothing can fail).
-    fn first_check(&self, steps: u64) -> u64 {
-        if self.on { self.check.min(steps) } else { steps }
-    }
-
-    /// Advances `steps` from `(t0, step0)` at `dt`, of which the first `started` were started already
-    /// (`Engine::start_advance`; 0 or [`FractureWatch::first_check`] of `steps`).
-    #[allow(clippy::too_many_arguments)]
-    fn advance(&mut self, engine: &mut dyn Engine, scene: &Scene, steps: u64, (t0, step0, dt): (f64, u64, f64), log: &mut FailureLog, started: u64) -> Result<(), String> {
-        if started != 0 && started != self.first_check(steps) {
-            return Err(format!("run loop: {started} steps started ahead of an advance of {steps} (its first check is at {})", self.first_check(steps)));
-        }
-        if !self.on {
-            return engine.advance(steps - started);
-        }
-        let (mut done, mut t) = (0, t0);
-        while done < steps {
-            let k = self.check.min(steps - done);
-            if done > 0 || started == 0 {
-                engine.advance(k)?;
-            }
-            done += k;
-            // The time as the engine accumulates it (so that it does not depend on how the steps are split).
-            (0..k).for_each(|_| t += dt);
-            let f = engine.failures();
-            if f != self.failures {
-                log.failed(scene, t, step0 + done, self.failures, f, || engine.observe()).map_err(|e| format!("the failure history ({} in the run directory): {e}", crate::output::failures::SPOOL))?;
-                self.failures = f;
-                if self.first.is_none() {
-                    if let Some(at) = crate::analysis::fracture::first_cut(scene, &engine.active_pairs()) {
-                        self.first = Some((t, at));
-                    }
-                }
-            }
-        }
-        Ok(())
     }
 }
