@@ -168,8 +168,9 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     acc[i] = vec4f(a, wstab);
     if (!viscous) {
-        // `integrate`'s update, v_old + a dt or the prescribed velocity.
-        vel[i] = vec4f(v_new, 0.0);
+        // `integrate`'s update, v_old + a dt or the prescribed velocity, with the density for the position
+        // pass (position.wgsl's `density`).
+        vel[i] = vec4f(v_new, hdef[3u * i].w);
     }
     if (loaded || prescribed) {
         var s2 = scal2[i];
@@ -184,16 +185,17 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 }
 
 /// The velocity update after `main` where the viscosity is on (`VISCOUS`): `v^{n+1/2} = v^{n-1/2} + dt a^n`,
-/// or the prescribed velocity.
+/// or the prescribed velocity, with the density for the position pass (as `main` writes them).
 @compute @workgroup_size(64)
 fn integrate(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;
     if (i >= params.n) {
         return;
     }
+    let rho = hdef[3u * i].w;
     if ((flags[i] & FLAG_PRESCRIBED) != 0u) {
-        vel[i] = vec4f(bcvel[i].xyz, 0.0);
+        vel[i] = vec4f(bcvel[i].xyz, rho);
     } else {
-        vel[i] = vec4f(vel[i].xyz + acc[i].xyz * params.dt, 0.0);
+        vel[i] = vec4f(vel[i].xyz + acc[i].xyz * params.dt, rho);
     }
 }

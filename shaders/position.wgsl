@@ -3,22 +3,22 @@
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> pos0: array<vec4f>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4f>;
-@group(0) @binding(3) var<storage, read> hdef: array<vec4f>;
-@group(0) @binding(4) var<storage, read> kern: array<vec4f>;
-@group(0) @binding(5) var<storage, read> flags: array<u32>;
-@group(0) @binding(6) var<storage, read> offsets: array<u32>;
-@group(0) @binding(7) var<storage, read> nbr: array<u32>;
-@group(0) @binding(8) var<storage, read> active_bits: array<u32>;
-@group(0) @binding(9) var<storage, read_write> disp: array<vec4f>;
+@group(0) @binding(3) var<storage, read> kern: array<vec4f>;
+@group(0) @binding(4) var<storage, read> flags: array<u32>;
+@group(0) @binding(5) var<storage, read> offsets: array<u32>;
+@group(0) @binding(6) var<storage, read> nbr: array<u32>;
+@group(0) @binding(7) var<storage, read> active_bits: array<u32>;
+@group(0) @binding(8) var<storage, read_write> disp: array<vec4f>;
 
 /// Set by the host (gpu::buffers::Buffers::uniform_mass): every particle has the same mass, so a neighbour's
 /// is the particle's own (no read of `disp[j].w` per pair).
 override UNIFORM_MASS: bool = false;
 
-/// Current density `rho0 / J` of particle `i`, stored by the deformation pass in `hdef[3i].w` (SPEC §2;
-/// mirrors the `rho` closure of CpuEngine::position_pass).
+/// Current density `rho0 / J` of particle `i` (SPEC §2; mirrors the `rho` closure of
+/// CpuEngine::position_pass): formed by the deformation pass into `hdef[3i].w` and copied by the force pass
+/// beside the velocity it writes, so that a pair reads the neighbour's velocity and density in one `vec4`.
 fn density(i: u32) -> f32 {
-    return hdef[3u * i].w;
+    return vel[i].w;
 }
 
 /// Position pass: `u += dt v_hat`, `v_hat = v + eps sum_j (m_j/rho_ij)(v_j - v_i) Wt_ij / S_i`; prescribed and

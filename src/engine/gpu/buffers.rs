@@ -19,7 +19,7 @@ const CHUNK: u64 = 4 << 20;
 const FLUSH: u64 = 8 << 20;
 
 /// Every buffer, named after what it holds. Per particle unless noted:
-/// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, 0) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
+/// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, rho0/J: the density of `hdef`, copied there by the force pass for the position pass) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
 /// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot ·
 /// `f_off` 3 rows of `F_off` (State::f_offset; written by renormalise.wgsl, `numerics.renormalisation`) · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
 /// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, wbody) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·

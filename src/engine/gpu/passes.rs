@@ -295,7 +295,6 @@ impl PositionPass {
                 (Uniform, &b.params),
                 (Read, &b.pos0),
                 (Read, &b.vel),
-                (Read, &b.hdef),
                 (Read, &b.kern),
                 (Read, &b.flags),
                 (Read, &b.offsets),

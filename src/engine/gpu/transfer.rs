@@ -33,15 +33,18 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
     assert_eq!(st.len(), n, "state of {} particles loaded into a scene of {n}", st.len());
     let mut up = Uploader::new(gpu);
     up.items(&b.disp, n, |i| v4(&st.u[i], scene.mass[i]));
-    up.items(&b.vel, n, |i| v4(&st.v[i], 0.0));
+    // The current density rides in the spare slots of H's first row and of the velocity (see buffers.rs).
+    let rho = |i: usize| {
+        let h = Matrix3::from_row_slice(&st.f[i]) - Matrix3::identity();
+        scene.mat(i).density / (1.0 + det_minus_one(&h))
+    };
+    up.items(&b.vel, n, |i| v4(&st.v[i], rho(i)));
     up.items(&b.acc, n, |i| v4(&st.acc[i], st.wstab[i]));
     up.items(&b.hdef, MAT_ROWS * n, |e| {
         let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
         let mut row = row_minus(&st.f[i], r, 1.0);
         if r == 0 {
-            // The current density rides in the first row's spare slot (see buffers.rs).
-            let h = Matrix3::from_row_slice(&st.f[i]) - Matrix3::identity();
-            row[3] = (scene.mat(i).density / (1.0 + det_minus_one(&h))) as f32;
+            row[3] = rho(i) as f32;
         }
         row
     });
@@ -104,7 +107,7 @@ pub fn upload_initial(gpu: &Gpu, b: &Buffers, scene: &Scene) {
     let n = scene.len();
     let mut up = Uploader::new(gpu);
     up.items(&b.disp, n, |i| [0.0, 0.0, 0.0, scene.mass[i] as f32]);
-    up.items(&b.vel, n, |i| v4(&scene.v0[i], 0.0));
+    up.items(&b.vel, n, |i| v4(&scene.v0[i], scene.mat(i).density));
     up.items(&b.hdef, MAT_ROWS * n, |e| {
         let rho = if e % MAT_ROWS == 0 { scene.mat(e / MAT_ROWS).density } else { 0.0 };
         [0.0, 0.0, 0.0, rho as f32]
