@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
 # (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them), `ringsph-gpu bench` on the cases and the whole 7kv
-# case on the gpu engine (and 10 us of it with the output rows formed first, then while the device steps),
+# case on the gpu engine (and 10 us of it with the output rows formed first, then while the device steps;
+# and its bench with each row split between 2, 4 and 8 threads, RINGSPH_GPU_THREADS_PER_PARTICLE),
 # writing everything (adapter, logs, bench.json, the run's summary.json,
 # nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
 # and needs no network: it takes release binaries already built, from target/release (`cargo build
@@ -46,7 +47,7 @@ log() { echo "[$(( $(date +%s) - start ))s] $*" | tee -a "$OUT/gpu.log"; }
 if [ "${QUICK:-0}" = "1" ]; then
     tests=("${TESTS[0]}"); cases=(bar-5k:120); steps=8; t_test=240
 else
-    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:80 7kv:35); steps=100; t_test=50
+    tests=("${TESTS[@]}"); cases=(bar-5k:30 bar-45k:40 bar-366k:70 7kv:35); steps=100; t_test=45
 fi
 { uname -a; nproc; date -u; echo "WGPU_BACKEND=${WGPU_BACKEND:-}"; } >"$OUT/machine.txt"
 if command -v nvidia-smi >/dev/null 2>&1; then
@@ -78,6 +79,16 @@ for c in "${cases[@]}"; do
     [ $rc -eq 0 ] || fails=$((fails + 1))
     grep -E "^(case|engine choice|[0-9]+ steps|host time|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
 done
+# Threads per particle in the pair loops (README "Engines"): the default is one; 7kv's ~25k particles fill
+# a tenth of a large GPU at one thread each. The gpu engine alone, 2, 4 and 8 threads a particle.
+if [ "${QUICK:-0}" != "1" ]; then
+    for t in 2 4 8; do
+        RINGSPH_GPU_THREADS_PER_PARTICLE=$t timeout 15 "$BIN" bench --engines gpu --case 7kv --steps "$steps" --out "$OUT/bench-7kv-tpp$t" >"$OUT/bench-7kv-tpp$t.log" 2>&1
+        rc=$?
+        log "bench 7kv, $t threads a particle: rc $rc, $(grep -m1 -E '^[0-9]+ steps' "$OUT/bench-7kv-tpp$t.log")"
+        [ $rc -eq 0 ] || fails=$((fails + 1))
+    done
+fi
 # What forming the output rows while the device steps gains (README "Engines"): 7kv to 10 us with a row
 # every 0.05 us (200 rows), the rows formed first and then while the device steps; their outputs must agree.
 if [ "${QUICK:-0}" != "1" ]; then
@@ -94,7 +105,7 @@ if [ "${QUICK:-0}" != "1" ]; then
 fi
 # The ring target (issue 9: 7kv to 120 us in under 2 s on one GPU), the whole case through the runner as a
 # user runs it; its outputs (~230 MB of frames) go to a scratch folder, its summary.json and log to $OUT.
-if [ "${QUICK:-0}" = "1" ]; then run_args=(--steps 20); t_run=120; else run_args=(); t_run=60; fi
+if [ "${QUICK:-0}" = "1" ]; then run_args=(--steps 20); t_run=120; else run_args=(); t_run=50; fi
 scratch="$(mktemp -d)"
 log "run --case 7kv --engine gpu ${run_args[*]:-} (timeout ${t_run}s)"
 timeout "$t_run" "$BIN" --case 7kv --engine gpu "${run_args[@]}" --out "$scratch/run-7kv" >"$OUT/run-7kv.log" 2>&1

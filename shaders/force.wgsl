@@ -88,16 +88,15 @@ fn body_force(i: u32, u: vec2f) -> vec3f {
     return vec3f((x / r - bf.load.zw) * bf.load.x, 0.0);
 }
 
-/// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]` plus the stabilisation
-/// forces, `a = f/m` (with the body force) into `acc.xyz`; the work of the stabilisation forces (`acc.w`),
-/// the body force and the prescribed velocities over the step (SPEC §3, §4, §12; mirrors
-/// CpuEngine::force_pass). Velocities: here without viscosity, else left to `integrate`.
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3u) {
-    let i = gid.x;
-    if (i >= params.n) {
-        return;
-    }
+/// Threads per particle in the pair loop (deformation.wgsl's `TPP`, set by the host the same).
+override TPP: u32 = 1u;
+
+/// The other lanes' sums (`TPP > 1`), by local invocation index: internal, stabilisation.
+var<workgroup> lane_f: array<array<vec3f, 2>, 64>;
+
+/// The internal and stabilisation force sums, before the `V_i` factor, of lane `lane` of particle `i`'s
+/// row: its pairs `offsets[i] + lane + m TPP` (SPEC §3, §12).
+fn row_forces(i: u32, lane: u32) -> array<vec3f, 2> {
     let xi = pos0[i];
     let ui = disp[i];
     let v_old = vel[i].xyz;
@@ -113,7 +112,7 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
     }
     var f = vec3f(0.0);
     var fstab = vec3f(0.0);
-    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+    for (var k = offsets[i] + lane; k < offsets[i + 1u]; k += TPP) {
         if (!bit_set(active_bits[k >> 5u], k)) {
             continue;
         }
@@ -146,6 +145,43 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
             }
         }
     }
+    return array<vec3f, 2>(f, fstab);
+}
+
+/// Force pass: `f_i = V_i sum_j V_j [(Q_i + Q_j) gradWt_ij + Wt_ij (q_i - q_j)]` plus the stabilisation
+/// forces, `a = f/m` (with the body force) into `acc.xyz`; the work of the stabilisation forces (`acc.w`),
+/// the body force and the prescribed velocities over the step (SPEC §3, §4, §12; mirrors
+/// CpuEngine::force_pass). Velocities: here without viscosity, else left to `integrate`.
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_index) lid: u32) {
+    let i = gid.x / TPP;
+    let lane = gid.x % TPP;
+    let live = i < params.n;
+    var sums = array<vec3f, 2>(vec3f(0.0), vec3f(0.0));
+    if (live) {
+        sums = row_forces(i, lane);
+    }
+    if (TPP > 1u) {
+        lane_f[lid] = sums;
+        workgroupBarrier();
+        if (lane != 0u) {
+            return;
+        }
+        for (var l = 1u; l < TPP; l++) {
+            sums[0] += lane_f[lid + l][0];
+            sums[1] += lane_f[lid + l][1];
+        }
+    }
+    if (!live) {
+        return;
+    }
+    let xi = pos0[i];
+    let ui = disp[i];
+    let v_old = vel[i].xyz;
+    let alpha = params.hourglass;
+    let viscous = VISCOUS;
+    var f = sums[0];
+    var fstab = sums[1];
     f = (f + fstab) * xi.w;
     fstab *= xi.w;
     let m = ui.w;

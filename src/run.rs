@@ -49,9 +49,14 @@ fn interrupted() -> &'static AtomicBool {
     })
 }
 
-/// The engine of `kind` for a scene and why it was chosen ([`crate::engine::select::make`]).
-pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> (Box<dyn Engine>, String) {
-    crate::engine::select::make(kind, scene, quiet)
+/// The engine of `kind` for a scene and why it was chosen ([`crate::engine::select::make`]). A bad
+/// [`THREADS_PER_PARTICLE`](crate::engine::gpu::THREADS_PER_PARTICLE) is refused here, where the gpu engine
+/// may be chosen, rather than be taken for an engine that cannot start.
+pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Result<(Box<dyn Engine>, String), String> {
+    if !matches!(kind, EngineKind::Cpu) {
+        crate::engine::gpu::threads_per_particle_setting()?;
+    }
+    Ok(crate::engine::select::make(kind, scene, quiet))
 }
 
 /// Largest particle speed and largest `J` of a state (for the CFL step).
@@ -268,13 +273,17 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let forced_overlap = overlap_setting()?;
+    if !matches!(opts.engine, EngineKind::Cpu) {
+        // Before any output is written (make_engine checks it again).
+        crate::engine::gpu::threads_per_particle_setting()?;
+    }
     let scene = Arc::new(cfg.build_scene());
     memtrace("scene built");
     std::fs::create_dir_all(&opts.out).map_err(io)?;
     let config_toml = cfg.to_toml();
     write_atomic(&opts.out, "config.toml", config_toml.as_bytes()).map_err(io)?;
 
-    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet);
+    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet)?;
     memtrace("engine built");
     if !opts.quiet {
         eprintln!(

@@ -130,6 +130,25 @@ fn gpu_falls_back_to_cpu_with_a_notice_when_no_adapter_exists() {
     let _ = std::fs::remove_dir_all(&out_dir);
 }
 
+/// A bad `RINGSPH_GPU_THREADS_PER_PARTICLE` is refused by name before any output, by `run` and `bench`,
+/// rather than taken for a gpu engine that cannot start (which falls back to the cpu engine, as above).
+/// No adapter is needed: the setting is checked before one is opened.
+#[test]
+fn a_bad_threads_per_particle_setting_is_refused_by_name() {
+    for value in ["3", "128", "four"] {
+        let out_dir = scratch("tpp-bad");
+        let run = cli().env("RINGSPH_GPU_THREADS_PER_PARTICLE", value).args(["--case", "bar-5k", "--steps", "2", "--engine", "gpu", "--quiet", "--out"]).arg(&out_dir).output().unwrap();
+        let bench = cli().env("RINGSPH_GPU_THREADS_PER_PARTICLE", value).args(["bench", "--case", "bar-5k", "--steps", "2", "--engines", "gpu", "--out"]).arg(&out_dir).output().unwrap();
+        for (what, out) in [("run", run), ("bench", bench)] {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success(), "{what} accepted RINGSPH_GPU_THREADS_PER_PARTICLE={value}");
+            assert!(err.contains("RINGSPH_GPU_THREADS_PER_PARTICLE") && err.contains(&format!("\"{value}\"")), "{what}: {err}");
+            assert!(!err.contains("notice: gpu engine unavailable"), "{what}: {err}");
+        }
+        assert!(!out_dir.join("config.toml").exists() && !out_dir.join("bench.json").exists(), "outputs written for {value}");
+    }
+}
+
 #[test]
 fn ctrl_c_ends_a_run_as_interrupted_with_complete_outputs() {
     let out_dir = scratch("interrupt");

@@ -10,7 +10,7 @@ mod common;
 
 use std::sync::Arc;
 
-use common::{gpu_engine, rel_diff, Report};
+use common::{gpu_engine, gpu_engine_split, rel_diff, Report};
 
 use nalgebra::Matrix3;
 use rand::{Rng, SeedableRng};
@@ -181,12 +181,13 @@ fn run_both(gpu: &mut GpuEngine, cpu: &mut CpuEngine, st: &State, pass: Pass) ->
 }
 
 fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
-    compare_passes_on(bar_scene(mode, hourglass, viscosity), mode, hourglass, viscosity);
+    compare_passes_on(bar_scene(mode, hourglass, viscosity), mode, hourglass, viscosity, 1);
 }
 
-/// [`compare_passes`] on `scene`, built with `mode`, `hourglass` and `viscosity`.
-fn compare_passes_on(scene: Arc<Scene>, mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
-    let Some(mut gpu) = gpu_engine(&scene) else { return };
+/// [`compare_passes`] on `scene`, built with `mode`, `hourglass` and `viscosity`, the gpu engine's pair
+/// loops at `threads` threads a particle.
+fn compare_passes_on(scene: Arc<Scene>, mode: KernelMode, hourglass: f64, viscosity: [f64; 2], threads: u32) {
+    let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { gpu_engine_split(&scene, threads) }) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
     let st = shared_state(&scene);
     let fallbacks = st.kernel.iter().filter(|k| k.fallback).count();
@@ -282,6 +283,17 @@ fn compare_passes_on(scene: Arc<Scene>, mode: KernelMode, hourglass: f64, viscos
     r.finish();
 }
 
+/// The pair loops with each row split between several threads (`RINGSPH_GPU_THREADS_PER_PARTICLE`), with
+/// every pair term on and the pairs the fracture pass removes: 4 threads a particle, and 64 (a workgroup a
+/// particle, where lanes beyond a row's ~60 pairs sum nothing). Same tolerances as one thread a particle.
+#[test]
+fn passes_match_with_rows_split_between_threads() {
+    for threads in [4, 64] {
+        println!("{threads} threads a particle:");
+        compare_passes_on(bar_scene(KernelMode::Corrected, 2.0, [1.0, 2.0]), KernelMode::Corrected, 2.0, [1.0, 2.0], threads);
+    }
+}
+
 #[test]
 fn passes_match_shepard() {
     compare_passes(KernelMode::Shepard, 0.0, [0.0; 2]);
@@ -315,7 +327,7 @@ fn passes_match_with_unequal_masses_and_moduli() {
     for (i, m) in scene.mass.iter_mut().enumerate() {
         *m *= 1.0 + 0.1 * ((i * 7919 % 13) as f64 / 12.0 - 0.5);
     }
-    compare_passes_on(Arc::new(scene), KernelMode::Corrected, hourglass, viscosity);
+    compare_passes_on(Arc::new(scene), KernelMode::Corrected, hourglass, viscosity, 1);
 }
 
 /// A load followed by a snapshot gives back the state to f32 precision.
@@ -339,11 +351,14 @@ fn load_snapshot_round_trip() {
 
 /// Whole steps from rest with the bar's initial velocity field: 200 steps in both engines, both kernels, and
 /// the stabilised numerics (corrected, hourglass, viscosity).
+/// 200 steps on both engines; the last two with the gpu engine's rows split between 2 and 8 threads a
+/// particle (without viscosity the force pass's `main` writes the velocities, with it `integrate` does).
 #[test]
 fn steps_match() {
-    for (mode, hourglass, viscosity) in [(KernelMode::Shepard, 0.0, [0.0; 2]), (KernelMode::Corrected, 0.0, [0.0; 2]), (KernelMode::Corrected, 1.0, [1.0, 2.0])] {
+    let cases = [(KernelMode::Shepard, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 1.0, [1.0, 2.0], 1), (KernelMode::Corrected, 1.0, [0.0; 2], 2), (KernelMode::Corrected, 1.0, [1.0, 2.0], 8)];
+    for (mode, hourglass, viscosity, threads) in cases {
         let scene = bar_scene(mode, hourglass, viscosity);
-        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { gpu_engine_split(&scene, threads) }) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
         let (g0, c0) = (gpu.snapshot(), cpu.snapshot());
         let dt = scene.stable_dt(30.0, 1.0);
@@ -356,7 +371,7 @@ fn steps_match() {
         assert_eq!(g.step, steps);
         assert!((g.time - c.time).abs() <= 1e-12 * c.time);
         let max_ep = c.ep.iter().cloned().fold(0.0, f64::max);
-        println!("mode {}, hourglass {hourglass}, viscosity {viscosity:?} after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
+        println!("mode {}, hourglass {hourglass}, viscosity {viscosity:?}, {threads} threads a particle, after {steps} steps (t = {:.3e} s, max ep {max_ep:.3e}):", mode.as_str(), c.time);
         let mut r = Report::new();
         r.check("steps: u", rel_diff(&g.u, &c.u), 1e-3);
         r.check("steps: v", rel_diff(&g.v, &c.v), 1e-3);

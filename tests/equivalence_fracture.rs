@@ -164,17 +164,19 @@ fn stress_failures_prune_like_cpu() {
 
 /// A 3 mm bar stretched at ~7e4 1/s, plastic from the start (ep = 0.2 > the damage threshold), with 10% of
 /// the particles loaded at `D = D_c - delta`, delta up to 3e-2: they fail one by one during 200 steps, and
-/// pairs go. Every 10 steps both engines must hold the same failed particles and the same active pairs.
+/// pairs go. Every 10 steps both engines must hold the same failed particles and the same active pairs. The
+/// last run splits the gpu engine's rows between 4 threads a particle (`RINGSPH_GPU_THREADS_PER_PARTICLE`).
 #[test]
 fn steps_with_failures_match() {
-    for set in MODES {
+    let runs = MODES.iter().map(|&set| (set, 1)).chain([(MODES[0], 4)]);
+    for (set, threads) in runs {
         let scene = Arc::new(common::small_bar(3.0, &["model=model6", set]));
-        let Some(mut gpu) = gpu_engine(&scene) else { return };
+        let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { common::gpu_engine_split(&scene, threads) }) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
         let st = failing_bar_state(&scene);
         gpu.load(&st);
         cpu.load(&st);
-        println!("{set}: {} particles, {} at D_c - delta, dt {:.3e} s", scene.len(), st.d.iter().filter(|&&d| d > 0.49).count(), st.dt);
+        println!("{set}, {threads} threads a particle: {} particles, {} at D_c - delta, dt {:.3e} s", scene.len(), st.d.iter().filter(|&&d| d > 0.49).count(), st.dt);
         let mut first_mismatch = None;
         for chunk in 1..=20 {
             gpu.advance(10).unwrap();

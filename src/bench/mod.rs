@@ -208,7 +208,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     hardware::reset_peak_rss();
     let t0 = Instant::now();
     let scene = Arc::new(cfg.build_scene());
-    let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true);
+    let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true)?;
     let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
     engine.host_record_s_per_step(); // from here on
@@ -373,6 +373,10 @@ impl Bandwidth {
 /// Every case on every engine; prints each table as it is done and writes `out/bench.json` at the end.
 pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, from: f64, out: &Path, command: &str) -> Result<BenchFile, String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    if engines.iter().any(|k| !matches!(k, EngineKind::Cpu)) {
+        // Before the output directory (make_engine checks it again).
+        crate::engine::gpu::threads_per_particle_setting()?;
+    }
     std::fs::create_dir_all(out).map_err(io)?;
     let mut bandwidth = Bandwidth::default();
     let mut rows = Vec::new();

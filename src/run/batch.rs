@@ -112,7 +112,7 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
     }
     let scenes: Vec<Scene> = cfgs.iter().map(Config::build_scene).collect();
     let batched = Arc::new(Scene::batch(&scenes)?);
-    let (mut engine, engine_choice) = make_engine(opts.engine, batched.clone(), opts.quiet);
+    let (mut engine, engine_choice) = make_engine(opts.engine, batched.clone(), opts.quiet)?;
     if !opts.quiet {
         eprintln!(
             "batch of {} x {}: {} particles, {} pairs; engine {} on {}",

@@ -137,8 +137,18 @@ pub fn no_adapter(why: &str) {
 
 /// The gpu engine, or `None` (after printing why) when there is no adapter; see [`no_adapter`].
 pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine> {
+    opened(ringsph::engine::gpu::GpuEngine::new(scene.clone()))
+}
+
+/// [`gpu_engine`] with `threads` threads a particle in the pair loops
+/// (`GpuEngine::with_threads_per_particle`).
+pub fn gpu_engine_split(scene: &Arc<Scene>, threads: u32) -> Option<ringsph::engine::gpu::GpuEngine> {
+    opened(ringsph::engine::gpu::GpuEngine::with_threads_per_particle(scene.clone(), threads))
+}
+
+fn opened(engine: Result<ringsph::engine::gpu::GpuEngine, String>) -> Option<ringsph::engine::gpu::GpuEngine> {
     use ringsph::engine::Engine;
-    match ringsph::engine::gpu::GpuEngine::new(scene.clone()) {
+    match engine {
         Ok(g) => {
             println!("adapter: {}", g.adapter());
             Some(g)

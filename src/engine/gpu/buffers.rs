@@ -85,6 +85,9 @@ pub struct Buffers {
     /// Whether every particle has the same mass (the position shader's `UNIFORM_MASS`; the shipped layouts'
     /// masses are equal): XSPH then takes the neighbour's mass from the particle's own.
     pub uniform_mass: bool,
+    /// Threads per particle in the pair loops (the shaders' `TPP`, [`super::THREADS_PER_PARTICLE`]): their
+    /// passes dispatch this many threads a particle.
+    pub threads_per_particle: u32,
     /// Subtracted from `X` before conversion to f32 (the bounding-box centre): only differences of `X` enter.
     pub origin: [f64; 3],
 }
@@ -114,14 +117,24 @@ impl Buffers {
             viscous: self.viscous,
             shared_elasticity: self.shared_elasticity,
             uniform_mass: self.uniform_mass,
+            threads_per_particle: self.threads_per_particle,
         }
     }
 
     /// Creates all buffers and uploads what never changes (reference positions, pairs with `nbr` laid out as
     /// `neighbours` says, which must fit the scene: `NeighbourList::fits`; materials, prescribed
     /// velocities). The evolving state is uploaded by `transfer::upload_state`.
-    pub fn new(gpu: &Gpu, scene: &Scene, params: &Params, neighbours: NeighbourList) -> Result<Buffers, String> {
+    pub fn new(gpu: &Gpu, scene: &Scene, params: &Params, neighbours: NeighbourList, threads_per_particle: u32) -> Result<Buffers, String> {
         let n = scene.len() as u64;
+        let groups = (n * threads_per_particle as u64).div_ceil(super::passes::WORKGROUP as u64);
+        if groups > gpu.limits.max_compute_workgroups_per_dimension as u64 {
+            return Err(format!(
+                "scene {}: {n} particles at {threads_per_particle} threads a particle need {groups} workgroups a pair loop, above the adapter's {} ({})",
+                scene.name,
+                gpu.limits.max_compute_workgroups_per_dimension,
+                super::THREADS_PER_PARTICLE
+            ));
+        }
         let npairs = scene.pairs.len() as u64;
         let max_binding = gpu.limits.max_storage_buffer_binding_size;
         let largest = [("nbr", neighbours.bytes(&scene.pairs)), ("kern", n * KERN_ROWS as u64 * VEC4), ("hdef", n * MAT_ROWS as u64 * VEC4)];
@@ -217,6 +230,7 @@ impl Buffers {
                 elastic(m) == elastic(&mats[0])
             }),
             uniform_mass: scene.mass.iter().all(|&m| m as f32 == scene.mass[0] as f32),
+            threads_per_particle,
             origin,
         };
         let mut up = Uploader::new(gpu);

@@ -33,6 +33,35 @@ use fracture::FracturePass;
 use layout::Params;
 use passes::{DeformationPass, ForcePass, KernelPass, LoadingPass, PositionPass, StressPass};
 
+/// The environment variable that sets the threads per particle of the gpu engine's pair loops
+/// (deformation, force, position; the shaders' `TPP`): a power of two up to the workgroup's 64, default 1
+/// (one thread sums a particle's whole row). More threads a particle split each row between them and add
+/// their sums at the end, which gives a small scene more threads in flight on a large GPU; results move at
+/// f32 round-off (the summation order). A tuning knob for `benches/gpu.sh`, measured there.
+pub const THREADS_PER_PARTICLE: &str = "RINGSPH_GPU_THREADS_PER_PARTICLE";
+
+/// The threads per particle that [`THREADS_PER_PARTICLE`] asks for (1 where it is not set); a value that
+/// is not a power of two up to 64 is refused by name.
+pub fn threads_per_particle_setting() -> Result<u32, String> {
+    match std::env::var(THREADS_PER_PARTICLE) {
+        Err(std::env::VarError::NotPresent) => Ok(1),
+        Ok(v) => match v.trim().parse::<u32>() {
+            Ok(t) if check_threads_per_particle(t).is_ok() => Ok(t),
+            _ => Err(format!("{THREADS_PER_PARTICLE} = {v:?}: expected the threads per particle of the gpu engine's pair loops, 1, 2, 4, 8, 16, 32 or 64")),
+        },
+        Err(e) => Err(format!("{THREADS_PER_PARTICLE}: {e}")),
+    }
+}
+
+/// A power of two that divides the workgroup (its lanes then sit in one workgroup).
+fn check_threads_per_particle(t: u32) -> Result<(), String> {
+    if t.is_power_of_two() && t <= passes::WORKGROUP {
+        Ok(())
+    } else {
+        Err(format!("not a power of two up to the workgroup's {}", passes::WORKGROUP))
+    }
+}
+
 /// Steps recorded into one command encoder and submission.
 pub const STEPS_PER_SUBMIT: u64 = 64;
 /// Batch sizes kept recorded ahead (`GpuEngine::prepared`): a full one and the last short one.
@@ -74,7 +103,15 @@ impl GpuEngine {
     /// the kernel pass. `Err("no GPU adapter ...")` where there is none.
     pub fn new(scene: Arc<Scene>) -> Result<GpuEngine, String> {
         let neighbours = NeighbourList::of(&scene.pairs);
-        Self::build(scene, neighbours)
+        Self::build(scene, neighbours, threads_per_particle_setting()?)
+    }
+
+    /// [`GpuEngine::new`] with `threads` threads per particle in the pair loops (the shaders' `TPP`), whatever
+    /// the environment says: a power of two up to the workgroup's 64.
+    pub fn with_threads_per_particle(scene: Arc<Scene>, threads: u32) -> Result<GpuEngine, String> {
+        check_threads_per_particle(threads).map_err(|why| format!("{threads} threads a particle: {why}"))?;
+        let neighbours = NeighbourList::of(&scene.pairs);
+        Self::build(scene, neighbours, threads)
     }
 
     /// [`GpuEngine::new`] with the device's neighbour list laid out as `neighbours` says (`new` takes the
@@ -88,14 +125,14 @@ impl GpuEngine {
             };
             return Err(format!("scene {}: the {neighbours:?} neighbour list does not fit: {why}", scene.name));
         }
-        Self::build(scene, neighbours)
+        Self::build(scene, neighbours, threads_per_particle_setting()?)
     }
 
-    fn build(scene: Arc<Scene>, neighbours: NeighbourList) -> Result<GpuEngine, String> {
+    fn build(scene: Arc<Scene>, neighbours: NeighbourList, threads_per_particle: u32) -> Result<GpuEngine, String> {
         let gpu = device::open()?;
         memtrace("gpu engine: adapter open");
         let params = Params::new(&scene, 0.0);
-        let buffers = Buffers::new(&gpu, &scene, &params, neighbours)?;
+        let buffers = Buffers::new(&gpu, &scene, &params, neighbours, threads_per_particle)?;
         memtrace("gpu engine: buffers, static uploads");
         let d = &gpu.device;
         let mut engine = GpuEngine {
@@ -234,7 +271,10 @@ impl Engine for GpuEngine {
     }
 
     fn adapter(&self) -> String {
-        self.gpu.describe()
+        match self.buffers.threads_per_particle {
+            1 => self.gpu.describe(),
+            t => format!("{}; {t} threads a particle in the pair loops ({THREADS_PER_PARTICLE})", self.gpu.describe()),
+        }
     }
 
     fn load(&mut self, state: &State) {

@@ -166,8 +166,8 @@ impl LoadingPass {
     }
 }
 
-/// `H = F - I` and `Fdot` (SPEC §2): `deformation.wgsl`.
-pub struct DeformationPass(Program);
+/// `H = F - I` and `Fdot` (SPEC §2): `deformation.wgsl`, `Buffers::threads_per_particle` threads a particle.
+pub struct DeformationPass(Program, u32);
 
 impl DeformationPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
@@ -190,11 +190,11 @@ impl DeformationPass {
                 (ReadWrite, &b.fdot),
                 (Read, &b.f_off),
             ],
-        ))
+        ), b.threads_per_particle)
     }
 
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
-        self.0.dispatch(cp, 0, n);
+        self.0.dispatch(cp, 0, n * self.1);
     }
 }
 
@@ -243,6 +243,8 @@ pub struct ForcePass {
     program: Program,
     /// `Buffers::viscous`: `integrate` runs after `main` (else `main` updates the velocities).
     viscous: bool,
+    /// `Buffers::threads_per_particle`: threads a particle of `main`.
+    threads_per_particle: u32,
 }
 
 impl ForcePass {
@@ -269,21 +271,22 @@ impl ForcePass {
                 (Uniform, &b.body_forces),
             ],
         );
-        ForcePass { program, viscous: b.viscous }
+        ForcePass { program, viscous: b.viscous, threads_per_particle: b.threads_per_particle }
     }
 
-    /// `main` (forces, acceleration, work; and the velocities, without viscosity), then, with viscosity,
-    /// `integrate` (the velocities).
+    /// `main` (forces, acceleration, work; and the velocities, without viscosity; `threads_per_particle`
+    /// threads a particle), then, with viscosity, `integrate` (the velocities, a thread a particle).
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
-        self.program.dispatch(cp, 0, n);
+        self.program.dispatch(cp, 0, n * self.threads_per_particle);
         if self.viscous {
             self.program.dispatch(cp, 1, n);
         }
     }
 }
 
-/// XSPH and the displacement update (SPEC §4): `position.wgsl`.
-pub struct PositionPass(Program);
+/// XSPH and the displacement update (SPEC §4): `position.wgsl`, `Buffers::threads_per_particle` threads a
+/// particle.
+pub struct PositionPass(Program, u32);
 
 impl PositionPass {
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
@@ -302,10 +305,10 @@ impl PositionPass {
                 (Read, &b.active),
                 (ReadWrite, &b.disp),
             ],
-        ))
+        ), b.threads_per_particle)
     }
 
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
-        self.0.dispatch(cp, 0, n);
+        self.0.dispatch(cp, 0, n * self.1);
     }
 }

@@ -48,6 +48,13 @@ pub const SHARED_ELASTICITY: &str = "SHARED_ELASTICITY";
 /// (gpu::buffers::Buffers::uniform_mass).
 pub const UNIFORM_MASS: &str = "UNIFORM_MASS";
 
+/// The override constant of the pair loops `deformation.wgsl`, `force.wgsl` and `position.wgsl`: threads per
+/// particle (gpu::buffers::Buffers::threads_per_particle).
+pub const TPP: &str = "TPP";
+
+/// The pair loops that split a row between `TPP` threads.
+const SPLIT_ROWS: [&str; 3] = ["deformation.wgsl", "force.wgsl", "position.wgsl"];
+
 /// What the override constants are set from (gpu::buffers::Buffers::overrides).
 pub struct Overrides {
     /// The layout of `nbr`.
@@ -60,6 +67,8 @@ pub struct Overrides {
     pub shared_elasticity: bool,
     /// Whether every particle has the same mass.
     pub uniform_mass: bool,
+    /// Threads per particle in the pair loops.
+    pub threads_per_particle: u32,
 }
 
 /// The override constants of pass `file` (only a shader that declares one may be given it).
@@ -78,6 +87,9 @@ pub fn overrides(file: &str, b: &Overrides) -> Vec<(&'static str, f64)> {
     }
     if file == "position.wgsl" {
         out.push((UNIFORM_MASS, flag(b.uniform_mass)));
+    }
+    if SPLIT_ROWS.contains(&file) {
+        out.push((TPP, b.threads_per_particle as f64));
     }
     out
 }
@@ -136,11 +148,11 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true, uniform_mass: true };
+            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true, uniform_mass: true, threads_per_particle: 2 };
             let given = overrides(file, &all);
             assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
-            for name in [VISCOUS, SHARED_ELASTICITY, UNIFORM_MASS] {
+            for name in [VISCOUS, SHARED_ELASTICITY, UNIFORM_MASS, TPP] {
                 assert_eq!(source(file).contains(&format!("override {name}")), given.iter().any(|c| c.0 == name), "{file}: {name}");
             }
         }
