@@ -2,7 +2,8 @@
 # The one prepared GPU script (issue 9): on whatever adapter wgpu finds, runs the gpu equivalence tests
 # (RINGSPH_REQUIRE_GPU=1: a missing adapter fails them), `ringsph-gpu bench` on the cases and the whole 7kv
 # case on the gpu engine (and 10 us of it with the output rows formed first, then while the device steps;
-# and its bench with each row split between 2, 4 and 8 threads, RINGSPH_GPU_THREADS_PER_PARTICLE),
+# and its bench with each row split between 2, 4 and 8 threads, RINGSPH_GPU_THREADS_PER_PARTICLE; the whole
+# case runs at the fastest of these),
 # writing everything (adapter, logs, bench.json, the run's summary.json,
 # nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
 # and needs no network: it takes release binaries already built, from target/release (`cargo build
@@ -80,14 +81,21 @@ for c in "${cases[@]}"; do
     grep -E "^(case|engine choice|[0-9]+ steps|host time|~|peak|device)" "$OUT/bench-$name.log" | tee -a "$OUT/gpu.log"
 done
 # Threads per particle in the pair loops (README "Engines"): the default is one; 7kv's ~25k particles fill
-# a tenth of a large GPU at one thread each. The gpu engine alone, 2, 4 and 8 threads a particle.
+# a tenth of a large GPU at one thread each. The gpu engine alone, 2, 4 and 8 threads a particle; the whole
+# 7kv run below takes the fastest of these and the one-thread bench above.
+# The gpu row's particle-steps/s of a bench.json (its first row), or 0.
+rate() { grep -m1 '"particle_steps_per_s"' "$1" 2>/dev/null | sed 's/.*: *//; s/,.*//' || true; }
+best_tpp=1; best_rate="$(rate "$OUT/bench-7kv/bench.json")"; best_rate="${best_rate:-0}"
 if [ "${QUICK:-0}" != "1" ]; then
     for t in 2 4 8; do
         RINGSPH_GPU_THREADS_PER_PARTICLE=$t timeout 15 "$BIN" bench --engines gpu --case 7kv --steps "$steps" --out "$OUT/bench-7kv-tpp$t" >"$OUT/bench-7kv-tpp$t.log" 2>&1
         rc=$?
         log "bench 7kv, $t threads a particle: rc $rc, $(grep -m1 -E '^[0-9]+ steps' "$OUT/bench-7kv-tpp$t.log")"
         [ $rc -eq 0 ] || fails=$((fails + 1))
+        r="$(rate "$OUT/bench-7kv-tpp$t/bench.json")"
+        if [ -n "$r" ] && awk -v a="$r" -v b="$best_rate" 'BEGIN { exit !(a > b) }'; then best_tpp=$t; best_rate=$r; fi
     done
+    log "7kv: fastest at $best_tpp thread(s) a particle ($best_rate particle-steps/s)"
 fi
 # What forming the output rows while the device steps gains (README "Engines"): 7kv to 10 us with a row
 # every 0.05 us (200 rows), the rows formed first and then while the device steps; their outputs must agree.
@@ -107,8 +115,8 @@ fi
 # user runs it; its outputs (~230 MB of frames) go to a scratch folder, its summary.json and log to $OUT.
 if [ "${QUICK:-0}" = "1" ]; then run_args=(--steps 20); t_run=120; else run_args=(); t_run=50; fi
 scratch="$(mktemp -d)"
-log "run --case 7kv --engine gpu ${run_args[*]:-} (timeout ${t_run}s)"
-timeout "$t_run" "$BIN" --case 7kv --engine gpu "${run_args[@]}" --out "$scratch/run-7kv" >"$OUT/run-7kv.log" 2>&1
+log "run --case 7kv --engine gpu ${run_args[*]:-}, $best_tpp thread(s) a particle (timeout ${t_run}s)"
+RINGSPH_GPU_THREADS_PER_PARTICLE=$best_tpp timeout "$t_run" "$BIN" --case 7kv --engine gpu "${run_args[@]}" --out "$scratch/run-7kv" >"$OUT/run-7kv.log" 2>&1
 rc=$?
 cp "$scratch/run-7kv/summary.json" "$OUT/run-7kv-summary.json" 2>/dev/null
 rm -rf "$scratch"
