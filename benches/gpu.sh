@@ -6,8 +6,8 @@
 # case runs at the fastest of these),
 # writing everything (adapter, logs, bench.json, the run's summary.json,
 # nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
-# and needs no network: it takes release binaries already built, from target/release (`cargo build
-# --release && cargo test --release --no-run`) or from BINS=DIR.
+# and needs no network: it takes binaries already built, target/release/ringsph-gpu (`cargo build --release`)
+# and the test binaries in target/ci (`cargo test --profile ci --no-run`), or all of them from BINS=DIR.
 #   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
 #   QUICK=1 benches/gpu.sh         # the first equivalence test binary, bar-5k for 8 steps, 20 steps of 7kv
 #   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR (small enough to carry)
@@ -15,12 +15,12 @@ set -u
 root="$(cd "$(dirname "$0")/.." && pwd)"
 TESTS=(equivalence equivalence_fracture equivalence_ring shaders)
 
-# The newest test binary of a name (cargo's target/release/deps/NAME-HASH), or BINS/NAME.
+# The newest test binary of a name (cargo's target/ci/deps/NAME-HASH), or BINS/NAME.
 test_bin() {
     if [ -n "${BINS:-}" ]; then
         echo "$BINS/$1"
     else
-        ls -t "$root"/target/release/deps/"$1"-* 2>/dev/null | grep -E "/$1-[0-9a-f]+$" | head -1
+        ls -t "$root"/target/ci/deps/"$1"-* 2>/dev/null | grep -E "/$1-[0-9a-f]+$" | head -1
     fi
 }
 
@@ -30,7 +30,7 @@ if [ "${1:-}" = "pack" ]; then
     objcopy --strip-debug "$root/target/release/ringsph-gpu" "$dir/ringsph-gpu"
     for t in "${TESTS[@]}"; do
         b="$(test_bin "$t")"
-        [ -n "$b" ] || { echo "error: no test binary $t: cargo test --release --no-run" >&2; exit 1; }
+        [ -n "$b" ] || { echo "error: no test binary $t: cargo test --profile ci --no-run" >&2; exit 1; }
         objcopy --strip-debug "$b" "$dir/$t"
     done
     du -sh "$dir"
@@ -61,7 +61,7 @@ fails=0
 for t in "${tests[@]}"; do
     b="$(test_bin "$t")"
     if [ -z "$b" ] || [ ! -x "$b" ]; then
-        log "error: no test binary $t (cargo test --release --no-run)"; fails=$((fails + 1)); continue
+        log "error: no test binary $t (cargo test --profile ci --no-run)"; fails=$((fails + 1)); continue
     fi
     (cd "$root" && RINGSPH_REQUIRE_GPU=1 timeout "$t_test" "$b" --test-threads 1 --nocapture >"$OUT/test-$t.log" 2>&1)
     rc=$?

@@ -1,7 +1,7 @@
 //! CPU (f64) vs GPU (f32) engines, pass by pass from one shared non-trivial state, in both kernel modes
 //! and with hourglass control; then whole steps. Metric per field: `max_i |gpu_i - cpu_i| / max_i |cpu_i|`.
 //!
-//! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence -- --nocapture` to see the figures.
+//! Run with `WGPU_BACKEND=vulkan cargo test --profile ci --test equivalence -- --nocapture` to see the figures.
 //! Without an adapter every test prints `skipped: no GPU adapter` and passes
 //! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run). The fracture topology (SPEC §7)
 //! beyond the Fracture row of the pass comparison is in tests/equivalence_fracture.rs.

@@ -2,7 +2,7 @@
 //! pruning must be identical and the renormalised kernels agree to 1e-5; the failures may be scripted in
 //! the loaded state or found by the GPU's own stress pass; and over 200 steps in which particles fail.
 //!
-//! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence_fracture -- --nocapture` to see the
+//! Run with `WGPU_BACKEND=vulkan cargo test --profile ci --test equivalence_fracture -- --nocapture` to see the
 //! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes
 //! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run).
 

@@ -3,7 +3,7 @@
 //! must not drift), and the series of the shipped 8 kV case at dx = 0.25 mm. Both current sources: the
 //! coupled circuit and a measured table.
 //!
-//! Run with `WGPU_BACKEND=vulkan cargo test --release --test equivalence_ring -- --nocapture` to see the
+//! Run with `WGPU_BACKEND=vulkan cargo test --profile ci --test equivalence_ring -- --nocapture` to see the
 //! figures. Without an adapter every test prints `skipped: no GPU adapter` and passes
 //! (fails, with `RINGSPH_REQUIRE_GPU=1`, as in .ci/run).
 

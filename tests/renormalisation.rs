@@ -8,7 +8,7 @@
 //! exactly with any neighbour set (so it shows no jump in that mode: its jump needs a non-linear field),
 //! and the same plus a quadratic part (a bending-like `u_x += b y^2`, `u_y += b x z`).
 //!
-//! Run with `WGPU_BACKEND=vulkan cargo test --release --test renormalisation -- --nocapture` for the figures.
+//! Run with `WGPU_BACKEND=vulkan cargo test --profile ci --test renormalisation -- --nocapture` for the figures.
 
 mod common;
 
