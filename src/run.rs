@@ -273,18 +273,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<Summary, String> {
 pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Summary, String> {
     let io = |e: std::io::Error| format!("{}: {e}", opts.out.display());
     let forced_overlap = overlap_setting()?;
-    if !matches!(opts.engine, EngineKind::Cpu) {
-        // Before any output is written (make_engine checks it again).
-        crate::engine::gpu::threads_per_particle_setting()?;
-    }
     let scene = Arc::new(cfg.build_scene());
     memtrace("scene built");
+    // Before any output is written: make_engine refuses a bad engine setting.
+    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet)?;
+    memtrace("engine built");
     std::fs::create_dir_all(&opts.out).map_err(io)?;
     let config_toml = cfg.to_toml();
     write_atomic(&opts.out, "config.toml", config_toml.as_bytes()).map_err(io)?;
-
-    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet)?;
-    memtrace("engine built");
     if !opts.quiet {
         eprintln!(
             "{}: {} particles, {} pairs; engine {} on {}",
