@@ -187,7 +187,7 @@ fn compare_passes(mode: KernelMode, hourglass: f64, viscosity: [f64; 2]) {
 /// [`compare_passes`] on `scene`, built with `mode`, `hourglass` and `viscosity`, the gpu engine's pair
 /// loops at `threads` threads a particle.
 fn compare_passes_on(scene: Arc<Scene>, mode: KernelMode, hourglass: f64, viscosity: [f64; 2], threads: u32) {
-    let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { gpu_engine_split(&scene, threads) }) else { return };
+    let Some(mut gpu) = gpu_engine_split(&scene, threads) else { return };
     let mut cpu = CpuEngine::new(scene.clone());
     let st = shared_state(&scene);
     let fallbacks = st.kernel.iter().filter(|k| k.fallback).count();
@@ -358,7 +358,7 @@ fn steps_match() {
     let cases = [(KernelMode::Shepard, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 1.0, [1.0, 2.0], 1), (KernelMode::Corrected, 1.0, [0.0; 2], 2), (KernelMode::Corrected, 1.0, [1.0, 2.0], 8)];
     for (mode, hourglass, viscosity, threads) in cases {
         let scene = bar_scene(mode, hourglass, viscosity);
-        let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { gpu_engine_split(&scene, threads) }) else { return };
+        let Some(mut gpu) = gpu_engine_split(&scene, threads) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
         let (g0, c0) = (gpu.snapshot(), cpu.snapshot());
         let dt = scene.stable_dt(30.0, 1.0);

@@ -171,7 +171,7 @@ fn steps_with_failures_match() {
     let runs = MODES.iter().map(|&set| (set, 1)).chain([(MODES[0], 4)]);
     for (set, threads) in runs {
         let scene = Arc::new(common::small_bar(3.0, &["model=model6", set]));
-        let Some(mut gpu) = (if threads == 1 { gpu_engine(&scene) } else { common::gpu_engine_split(&scene, threads) }) else { return };
+        let Some(mut gpu) = common::gpu_engine_split(&scene, threads) else { return };
         let mut cpu = CpuEngine::new(scene.clone());
         let st = failing_bar_state(&scene);
         gpu.load(&st);

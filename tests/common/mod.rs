@@ -140,8 +140,8 @@ pub fn gpu_engine(scene: &Arc<Scene>) -> Option<ringsph::engine::gpu::GpuEngine>
     opened(ringsph::engine::gpu::GpuEngine::new(scene.clone()))
 }
 
-/// [`gpu_engine`] with `threads` threads a particle in the pair loops
-/// (`GpuEngine::with_threads_per_particle`).
+/// [`gpu_engine`] with `threads` threads a particle in the pair loops, whatever
+/// `RINGSPH_GPU_THREADS_PER_PARTICLE` says (`GpuEngine::with_threads_per_particle`).
 pub fn gpu_engine_split(scene: &Arc<Scene>, threads: u32) -> Option<ringsph::engine::gpu::GpuEngine> {
     opened(ringsph::engine::gpu::GpuEngine::with_threads_per_particle(scene.clone(), threads))
 }
