@@ -172,16 +172,20 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         let fields = [
             "adapter", "threads", "particles", "pairs", "particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step",
             "copy_bandwidth_bytes_per_s", "bandwidth_fraction", "pass_ms", "passes_run", "passes_skipped", "term_costs",
-            "peak_host_bytes", "device_bytes", "engine_choice", "from_time_s", "step_ms_spread",
+            "peak_host_bytes", "device_bytes", "engine_choice", "from_time_s", "step_ms_spread", "observe_ms", "failure_check_ms",
         ];
         for f in fields {
             assert!(r.get(f).is_some(), "{e}: no {f}");
         }
         let n = r["particles"].as_f64().unwrap();
         assert!(n > 500.0 && n < 2000.0, "{n}");
-        for f in ["particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step", "copy_bandwidth_bytes_per_s", "peak_host_bytes"] {
+        for f in ["particle_steps_per_s", "pair_interactions_per_s", "bytes_per_particle_step", "copy_bandwidth_bytes_per_s", "peak_host_bytes", "observe_ms"] {
             assert!(r[f].as_f64().unwrap() > 0.0, "{e}: {f} = {}", r[f]);
         }
+        // The failure counter: a field on the cpu engine (it may time as 0), a read-back on the gpu engine.
+        let check = r["failure_check_ms"].as_f64().unwrap();
+        assert!(if e == "gpu" { check > 0.0 } else { check >= 0.0 }, "{e}: failure_check_ms = {check}");
+        assert!(stdout.contains("host reads: the state for an output row"), "{stdout}");
         // The 4 timed steps in 4 runs of one step each: the ms per step of each run, and its spread.
         let sp = &r["step_ms_spread"];
         let (lo, mid, hi) = (sp["min_ms"].as_f64().unwrap(), sp["median_ms"].as_f64().unwrap(), sp["max_ms"].as_f64().unwrap());

@@ -105,6 +105,13 @@ pub struct Row {
     /// finished command buffer) [us]; null on the cpu engine. The engine records the next submission while the
     /// device runs the last, so on a device faster than that a step takes this long: the host's bound.
     pub host_record_us_per_step: Option<f64>,
+    /// The host copy of the state that each output row of a run takes (`Engine::observe`), median of
+    /// [`HOST_READS`] after the timed steps [ms]. On the gpu engine it is the device-to-host read-back; a run
+    /// of `R` rows spends `R` times this on it (see `run::run_with`).
+    pub observe_ms: f64,
+    /// The read of the failure counter that a run makes every `check_every` steps where particles can fail
+    /// (`Engine::failures`, the fracture watch's check), median of [`HOST_READS`] [ms].
+    pub failure_check_ms: f64,
     pub particle_steps_per_s: f64,
     pub pair_interactions_per_s: f64,
     /// Estimated bytes moved per particle-step (bench::traffic's model).
@@ -163,6 +170,22 @@ fn start(engine: &mut dyn Engine, scene: &Scene, from: f64) -> Result<f64, Strin
     engine.advance(steps)?;
     engine.finish();
     Ok(t0 + steps as f64 * dt)
+}
+
+/// Host reads timed for [`Row::observe_ms`] and [`Row::failure_check_ms`].
+const HOST_READS: usize = 5;
+
+/// The median time of [`HOST_READS`] calls of `f` [ms].
+fn median_ms(mut f: impl FnMut()) -> f64 {
+    let mut ms: Vec<f64> = (0..HOST_READS)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            1e3 * t.elapsed().as_secs_f64()
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    ms[HOST_READS / 2]
 }
 
 /// Mean time of `reps` runs of `pass` [ms].
@@ -226,6 +249,10 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let wall = t.elapsed().as_secs_f64();
     let host_record_us_per_step = engine.host_record_s_per_step().map(|s| 1e6 * s);
     let step_ms_spread = StepSpread::of(chunk_ms);
+    let observe_ms = median_ms(|| drop(engine.observe()));
+    let failure_check_ms = median_ms(|| {
+        engine.failures();
+    });
     let (n, pairs) = (scene.len() as f64, scene.pairs.len() as f64);
     let reps = (steps / 4).max(1);
     let pass_ms: Vec<PassTime> =
@@ -278,6 +305,8 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         wall_s: wall,
         step_ms_spread,
         host_record_us_per_step,
+        observe_ms,
+        failure_check_ms,
         particle_steps_per_s: pss,
         pair_interactions_per_s: pairs * steps as f64 / wall,
         bytes_per_particle_step: bytes,
@@ -316,6 +345,7 @@ fn table(r: &Row) -> String {
     if let Some(us) = r.host_record_us_per_step {
         let _ = writeln!(out, "host time to record a step: {us:.1} us (the least a step can take on this host, whatever the device)");
     }
+    let _ = writeln!(out, "host reads: the state for an output row {:.3} ms, the failure counter {:.3} ms", r.observe_ms, r.failure_check_ms);
     let _ = writeln!(
         out,
         "~{:.0} bytes per particle-step: {:.2} GB/s of {:.2} GB/s copy bandwidth ({:.1}%)",
