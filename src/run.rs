@@ -367,7 +367,20 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         rs.watch.advance(&mut *engine, &scene, n, at, &mut rs.failure_log, std::mem::take(&mut ahead))?;
         rs.done += n;
         memtrace("steps (no host copy)");
-        state = engine.observe();
+        let stop = flag.load(Ordering::SeqCst);
+        // At an output row whose next advance does not hang on what the row finds, that advance's first
+        // steps go to the device as soon as the state's copy is taken, before the host reads it: the device
+        // then waits neither for the copy nor for the checks below. (Where the run ends here instead, by
+        // a divergence, the engine is put back to this state after the loop.)
+        let time = (0..n).fold(at.0, |t, _| t + at.2);
+        let early = if overlap && !stop { next_advance_known(cfg, &rs, is_ring, steps_left(rs.done, time, rs.dt), time) } else { None };
+        state = match early {
+            Some(k) => {
+                ahead = k;
+                engine.observe_then_start(k)?
+            }
+            None => engine.observe(),
+        };
         memtrace("host copy");
         if let Some(d) = check_state(&scene, &state, rs.dt) {
             diverged = Some(d);
@@ -404,8 +417,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             engine.set_dt(rs.dt);
             rs.last_dt_update = rs.done;
         }
-        let stop = flag.load(Ordering::SeqCst);
-        if overlap && !end && !stop {
+        if overlap && !end && !stop && ahead == 0 {
             // The next advance's first steps (up to its first failure check) go to the device now, and the
             // row is formed while it takes them; the advance then goes on from there.
             ahead = rs.watch.first_check(next_steps(&rs, &state));
@@ -425,6 +437,11 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             break;
         }
     }
+    if ahead != 0 {
+        // Steps started ahead of a row where the run then ended (a divergence): the engine back to the row's
+        // state, of which the summary's engine fields tell.
+        engine.load(&state);
+    }
     progress.finish();
     let ending = finish::Ending {
         engine: engine.name(),
@@ -440,6 +457,24 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     };
     drop(engine); // the end of the run needs only the final state
     finish::finish(cfg, &opts.out, &scene, state, rs, series, recorder, &bins, ending)
+}
+
+/// The steps the run's next advance starts with ([`FractureWatch::first_check`]) where they are known before
+/// the state of this stop is seen: at an output row (`rs.done` at `rs.next_row`, time `time`, `left` steps
+/// left) that is not the run's last, with no dt update due, and (rings before the 40 us measurement) the same
+/// whether or not this stop makes the measurement. `None` elsewhere: the run then decides after the row's
+/// checks, as the loop's `next_steps`.
+fn next_advance_known(cfg: &Config, rs: &RunState, is_ring: bool, left: u64, time: f64) -> Option<u64> {
+    if rs.done != rs.next_row || left == 0 || (cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every) {
+        return None;
+    }
+    // The next row is `chunk` steps on (RunState::begin_row).
+    let n = rs.chunk.min(left);
+    let first = rs.watch.first_check(n);
+    if is_ring && rs.measured.is_none() && rs.watch.first_check(ring_stop(n, time, rs.dt)) != first {
+        return None;
+    }
+    Some(first)
 }
 
 /// Whether the run starts the next steps before it forms an output row, where the environment's

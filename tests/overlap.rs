@@ -108,6 +108,31 @@ fn rows_formed_while_the_gpu_engine_steps_change_no_output() {
     assert!(checks > 5, "{checks} checks with failures");
 }
 
+/// A run that ends as diverged (a coarse 5 kV ring held to an energy residual of 1e-4, which it passes at
+/// step 215 of its 20 us, ~3.7 us; a row every 0.1 us) ends alike with the next steps started before each
+/// row's state is read: the run then stops with steps under way, and puts the engine back to the row's
+/// state for the summary (without that, its peak currents came out 16,947 A and 10,082 A against 16,686 A
+/// and 9,984 A: measured on lavapipe). The same outputs as with the rows formed first, exit code 3 both
+/// ways, on the gpu engine (lavapipe here) and the cpu engine.
+#[test]
+fn a_diverging_run_ends_alike_with_its_next_steps_started_early() {
+    let case = ["--case", "5kv", "--set", "ring.dx=\"0.5 mm\"", "--set", "numerics.max_energy_residual=1e-4", "--end-time", "20 us", "--set", "output.interval=\"0.1 us\""];
+    for engine in ["gpu", "cpu"] {
+        let dirs = [scratch(&format!("{engine}-diverges-rows-first")), scratch(&format!("{engine}-diverges-early"))];
+        for (overlap, out) in ["0", "1"].iter().zip(&dirs) {
+            let run = cli().env("RINGSPH_OVERLAP_ROWS", overlap).args(case).args(["--engine", engine, "--quiet", "--out"]).arg(out).output().unwrap();
+            assert_eq!(run.status.code(), Some(3), "{engine}, overlap {overlap}: {}", String::from_utf8_lossy(&run.stderr));
+        }
+        if summary(&dirs[0])["engine"] != engine {
+            return common::no_adapter("the gpu engine fell back to cpu");
+        }
+        assert_eq!(summary(&dirs[0])["status"], "diverged");
+        let files = same_outputs(&dirs[0], &dirs[1], false);
+        println!("{engine}: {files} files identical, diverged at step {}", summary(&dirs[0])["diverged_step"]);
+        assert!(files >= 8, "{files} files");
+    }
+}
+
 /// A run stopped by `--steps` and resumed, rows formed while the engine steps, gives the outputs of a
 /// straight run with the rows formed first (the checkpoint holds the state of its row, not the steps
 /// already started).

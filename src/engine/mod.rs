@@ -226,6 +226,17 @@ pub trait Engine {
     fn start_advance(&mut self, steps: u64) -> Result<(), String> {
         self.advance(steps)
     }
+    /// The state as [`Engine::observe`] has it now, with `steps` more started after it
+    /// ([`Engine::start_advance`]). Where the steps run on a device of their own (the gpu engine) the copy is
+    /// taken first and the steps go to the device before the host waits for the copy, so that the device
+    /// does not wait for the host's copy of the state nor for what the host then does with it (an output
+    /// row whose next steps are known before it is seen, `run::run_with`). The default: `observe`, then
+    /// `start_advance`.
+    fn observe_then_start(&mut self, steps: u64) -> Result<State, String> {
+        let st = self.observe();
+        self.start_advance(steps)?;
+        Ok(st)
+    }
     /// Whether a run should start the next steps before it forms an output row ([`Engine::start_advance`]):
     /// where the steps run on a device of their own, a hardware GPU, so that the host's work on the row does
     /// not leave the device idle. Not on the cpu engine, nor on software adapters (lavapipe, llvmpipe),

@@ -353,32 +353,119 @@ impl Readback {
     }
 
     /// Reads the first `count` items of `src`, handing each to `sink(index, item)`.
-    pub fn items<T: Pod>(&self, gpu: &Gpu, src: &wgpu::Buffer, count: usize, mut sink: impl FnMut(usize, T)) {
-        let size = std::mem::size_of::<T>();
-        let per = self.staging.size() as usize / size;
+    pub fn items<T: Pod>(&self, gpu: &Gpu, src: &wgpu::Buffer, count: usize, sink: impl FnMut(usize, T)) {
+        self.read(gpu, &mut Part::new(src, count, sink));
+    }
+
+    /// Reads `part` through the staging buffer, a staging buffer's worth per round trip.
+    pub fn read(&self, gpu: &Gpu, part: &mut Part) {
+        let per = self.staging.size() as usize / part.size;
         let mut start = 0;
-        while start < count {
-            let end = (start + per).min(count);
-            let bytes = ((end - start) * size) as u64;
-            let copy = bytes.next_multiple_of(4);
+        while start < part.count {
+            let end = (start + per).min(part.count);
+            let bytes = ((end - start) * part.size) as u64;
             let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
-            enc.copy_buffer_to_buffer(src, (start * size) as u64, &self.staging, 0, copy);
+            enc.copy_buffer_to_buffer(part.src, (start * part.size) as u64, &self.staging, 0, bytes);
             gpu.queue.submit([enc.finish()]);
-            let slice = self.staging.slice(..copy);
-            let (tx, rx) = std::sync::mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            gpu.wait();
-            rx.recv().expect("map callback ran").expect("staging buffer maps");
-            {
-                let view = slice.get_mapped_range().expect("mapped range");
-                for (k, item) in view[..bytes as usize].chunks_exact(size).enumerate() {
-                    sink(start + k, bytemuck::pod_read_unaligned(item));
-                }
-            }
+            let slice = self.staging.slice(..bytes);
+            map_and_wait(gpu, &slice, None);
+            (part.sink)(start, &slice.get_mapped_range().expect("mapped range"));
             self.staging.unmap();
             start = end;
+        }
+    }
+}
+
+/// Maps `slice` for reading and waits for it: for `submission` where given (the one that wrote it; later
+/// ones may go on running), else for all the device's work.
+fn map_and_wait(gpu: &Gpu, slice: &wgpu::BufferSlice, submission: Option<wgpu::SubmissionIndex>) {
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    if let Some(index) = submission {
+        let _ = gpu.device.poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None });
+    }
+    // The mapping of a buffer is resolved when the work that wrote it is done; without a callback yet, all
+    // the device's work is waited for.
+    let mapped = match rx.try_recv() {
+        Ok(r) => r,
+        Err(_) => {
+            gpu.wait();
+            rx.recv().expect("map callback ran")
+        }
+    };
+    mapped.expect("staging buffer maps");
+}
+
+/// One buffer's items in a read-back ([`Readback::read`], [`Staged`]).
+pub struct Part<'a> {
+    src: &'a wgpu::Buffer,
+    /// Bytes an item (a multiple of 4, as buffer copies need).
+    size: usize,
+    count: usize,
+    sink: Sink<'a>,
+}
+
+/// Takes a run of consecutive items of a [`Part`]: the index of its first, their bytes.
+type Sink<'a> = Box<dyn FnMut(usize, &[u8]) + 'a>;
+
+impl<'a> Part<'a> {
+    /// The first `count` items of `src`, each handed to `sink(index, item)`.
+    pub fn new<T: Pod>(src: &'a wgpu::Buffer, count: usize, mut sink: impl FnMut(usize, T) + 'a) -> Self {
+        let size = std::mem::size_of::<T>();
+        assert!(size.is_multiple_of(4) && size as u64 <= CHUNK, "read-back items of {size} bytes");
+        let sink = move |first: usize, bytes: &[u8]| {
+            for (k, item) in bytes.chunks_exact(size).enumerate() {
+                sink(first + k, bytemuck::pod_read_unaligned(item));
+            }
+        };
+        Part { src, size, count, sink: Box::new(sink) }
+    }
+
+    fn bytes(&self) -> u64 {
+        (self.size * self.count) as u64
+    }
+}
+
+/// Buffers copied whole into one staging buffer by one submission, read later ([`Staged::read`]): the device
+/// may take further work between the two, which the copy does not see.
+pub struct Staged {
+    staging: wgpu::Buffer,
+    submission: wgpu::SubmissionIndex,
+}
+
+impl Staged {
+    /// Copies `parts`, one after the other, into a staging buffer of their size (no map yet).
+    pub fn copy(gpu: &Gpu, parts: &[Part]) -> Staged {
+        let total = parts.iter().map(Part::bytes).sum::<u64>().max(VEC4);
+        let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staged"),
+            size: total,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("staged copy") });
+        let mut at = 0;
+        for p in parts {
+            enc.copy_buffer_to_buffer(p.src, 0, &staging, at, p.bytes());
+            at += p.bytes();
+        }
+        let submission = gpu.queue.submit([enc.finish()]);
+        Staged { staging, submission }
+    }
+
+    /// Hands the copied items to `parts`' sinks: the parts of [`Staged::copy`], the same buffers and counts in
+    /// the same order. Waits for the copy only.
+    pub fn read(self, gpu: &Gpu, parts: &mut [Part]) {
+        let slice = self.staging.slice(..);
+        map_and_wait(gpu, &slice, Some(self.submission));
+        let view = slice.get_mapped_range().expect("mapped range");
+        let mut at = 0;
+        for p in parts {
+            let bytes = p.bytes() as usize;
+            (p.sink)(0, &view[at..at + bytes]);
+            at += bytes;
         }
     }
 }

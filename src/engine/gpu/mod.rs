@@ -331,6 +331,13 @@ impl Engine for GpuEngine {
         transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false, f_off)
     }
 
+    fn observe_then_start(&mut self, steps: u64) -> Result<State, String> {
+        let f_off = self.f_off_may_be_set();
+        let copy = transfer::StagedState::copy(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, f_off);
+        self.start_advance(steps)?;
+        Ok(copy.read(&self.gpu, &self.buffers, &self.scene))
+    }
+
     fn kernel_fallbacks(&mut self) -> usize {
         transfer::count_fallbacks(&self.gpu, &self.buffers, self.scene.len())
     }

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::buffers::{Buffers, Readback, Uploader};
+use super::buffers::{Buffers, Part, Readback, Staged, Uploader};
 use super::device::Gpu;
 use super::layout::{body_t_room, particle_flags, GpuBodyState, COUNTERS, COUNTER_FAILURES, FLAG_FAILED, KERN_ROWS, MAT_ROWS, STRESS_ROWS};
 use crate::engine::State;
@@ -170,7 +170,41 @@ pub fn download_active(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<u32> {
 pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: bool) -> State {
     let n = scene.len();
     let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
-    let mut st = State {
+    let mut st = skeleton(scene, step, time, dt, full, f_off);
+    for mut part in state_parts(b, scene, &mut st, full, f_off) {
+        rb.read(gpu, &mut part);
+    }
+    st
+}
+
+/// The state of [`download_state`] without `full`, copied now ([`StagedState::read`] takes it to the host):
+/// work submitted in between does not change it.
+pub struct StagedState {
+    at: (u64, f64, f64),
+    f_off: bool,
+    copy: Staged,
+}
+
+impl StagedState {
+    /// Records and submits the copy; the host's state is allocated only by [`StagedState::read`] (the parts'
+    /// sinks are not called here, so they may write into an empty state).
+    pub fn copy(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, f_off: bool) -> StagedState {
+        let copy = Staged::copy(gpu, &state_parts(b, scene, &mut State::default(), false, f_off));
+        StagedState { at: (step, time, dt), f_off, copy }
+    }
+
+    pub fn read(self, gpu: &Gpu, b: &Buffers, scene: &Scene) -> State {
+        let StagedState { at: (step, time, dt), f_off, copy } = self;
+        let mut st = skeleton(scene, step, time, dt, false, f_off);
+        copy.read(gpu, &mut state_parts(b, scene, &mut st, false, f_off));
+        st
+    }
+}
+
+/// A state of `scene`'s size to read into (see [`download_state`] for `full` and `f_off`).
+fn skeleton(scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: bool) -> State {
+    let n = scene.len();
+    State {
         step,
         time,
         dt,
@@ -193,85 +227,95 @@ pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f6
         wstab: vec![0.0; n],
         failed: vec![false; n],
         active: vec![0; scene.pairs.len().div_ceil(32)],
-        loading: Vec::new(),
+        loading: if scene.loading.is_some() { vec![BodyLoading::default(); scene.bodies.len()] } else { Vec::new() },
         kernel: if full {
             vec![KernelCorrection { l: Matrix3::zeros(), c: Vector3::zeros(), inv_s: 0.0, fallback: false }; n]
         } else {
             Vec::new()
         },
-    };
+    }
+}
+
+/// The buffers that make up the state, each with how its items go into `st` (a [`skeleton`] of the same
+/// `full` and `f_off`, where the sinks are called).
+fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bool, f_off: bool) -> Vec<Part<'a>> {
+    let n = scene.len();
     let xyz = |x: V4| [x[0] as f64, x[1] as f64, x[2] as f64];
-    rb.items(gpu, &b.disp, n, |i, x: V4| st.u[i] = xyz(x));
-    rb.items(gpu, &b.vel, n, |i, x: V4| st.v[i] = xyz(x));
-    rb.items(gpu, &b.acc, n, |i, x: V4| {
-        st.acc[i] = xyz(x);
-        st.wstab[i] = x[3] as f64;
-    });
-    rb.items(gpu, &b.hdef, MAT_ROWS * n, |e, x: V4| {
-        let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-        for (c, &h) in x.to_array()[..3].iter().enumerate() {
-            st.f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
-        }
-    });
-    if full {
-        rb.items(gpu, &b.fdot, MAT_ROWS * n, |e, x: V4| {
-            let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
-            for (c, &fd) in x.to_array()[..3].iter().enumerate() {
-                st.fdot[i][3 * r + c] = fd as f64;
+    let State { u, v, acc, f, fdot, f_offset, s, p, ep, d, temp, e, wp, epdot, wext, wbody, wstab, failed, active, loading, kernel, .. } = st;
+    let mut parts = vec![
+        Part::new(&b.disp, n, move |i, x: V4| u[i] = xyz(x)),
+        Part::new(&b.vel, n, move |i, x: V4| v[i] = xyz(x)),
+        Part::new(&b.acc, n, move |i, x: V4| {
+            acc[i] = xyz(x);
+            wstab[i] = x[3] as f64;
+        }),
+        Part::new(&b.hdef, MAT_ROWS * n, move |el, x: V4| {
+            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
+            for (c, &h) in x.to_array()[..3].iter().enumerate() {
+                f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
             }
-        });
+        }),
+    ];
+    if full {
+        parts.push(Part::new(&b.fdot, MAT_ROWS * n, move |el, x: V4| {
+            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
+            for (c, &fd) in x.to_array()[..3].iter().enumerate() {
+                fdot[i][3 * r + c] = fd as f64;
+            }
+        }));
     }
     if f_off {
-        rb.items(gpu, &b.f_off, MAT_ROWS * n, |e, x: V4| {
-            let (i, r) = (e / MAT_ROWS, e % MAT_ROWS);
+        parts.push(Part::new(&b.f_off, MAT_ROWS * n, move |el, x: V4| {
+            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
             for (c, &o) in x.to_array()[..3].iter().enumerate() {
-                st.f_offset[i][3 * r + c] = o as f64;
+                f_offset[i][3 * r + c] = o as f64;
             }
-        });
+        }));
     }
-    rb.items(gpu, &b.stress, STRESS_ROWS * n, |e, x: V4| {
-        let i = e / STRESS_ROWS;
-        if e % STRESS_ROWS == 0 {
-            st.s[i][..4].copy_from_slice(&x.to_array().map(|v| v as f64));
+    parts.push(Part::new(&b.stress, STRESS_ROWS * n, move |el, x: V4| {
+        let i = el / STRESS_ROWS;
+        if el % STRESS_ROWS == 0 {
+            s[i][..4].copy_from_slice(&x.to_array().map(|v| v as f64));
         } else {
-            st.s[i][4] = x[0] as f64;
-            st.s[i][5] = x[1] as f64;
-            st.p[i] = x[2] as f64;
+            s[i][4] = x[0] as f64;
+            s[i][5] = x[1] as f64;
+            p[i] = x[2] as f64;
         }
-    });
-    rb.items(gpu, &b.scal, n, |i, x: V4| {
-        st.ep[i] = x[0] as f64;
-        st.d[i] = x[1] as f64;
-        st.temp[i] = scene.mat(i).t_room + x[2] as f64;
-        st.e[i] = x[3] as f64;
-    });
-    rb.items(gpu, &b.scal2, n, |i, x: V4| {
-        st.wp[i] = x[0] as f64;
-        st.epdot[i] = x[1] as f64;
-        st.wext[i] = x[2] as f64;
-        st.wbody[i] = x[3] as f64;
-    });
-    rb.items(gpu, &b.flags, n, |i, x: u32| st.failed[i] = x & FLAG_FAILED != 0);
-    let words = st.active.len();
-    rb.items(gpu, &b.active, words, |k, x: u32| st.active[k] = x);
-    st.loading = download_loading(gpu, b, scene);
-    if !full {
-        return st;
+    }));
+    parts.push(Part::new(&b.scal, n, move |i, x: V4| {
+        ep[i] = x[0] as f64;
+        d[i] = x[1] as f64;
+        temp[i] = scene.mat(i).t_room + x[2] as f64;
+        e[i] = x[3] as f64;
+    }));
+    parts.push(Part::new(&b.scal2, n, move |i, x: V4| {
+        wp[i] = x[0] as f64;
+        epdot[i] = x[1] as f64;
+        wext[i] = x[2] as f64;
+        wbody[i] = x[3] as f64;
+    }));
+    parts.push(Part::new(&b.flags, n, move |i, x: u32| failed[i] = x & FLAG_FAILED != 0));
+    parts.push(Part::new(&b.active, scene.pairs.len().div_ceil(32), move |k, x: u32| active[k] = x));
+    if scene.loading.is_some() {
+        let nb = scene.bodies.len();
+        parts.push(Part::new(&b.body_state, nb, move |k, x: GpuBodyState| loading[k] = x.to_loading(body_t_room(scene, &scene.bodies[k]))));
     }
-    rb.items(gpu, &b.kern, KERN_ROWS * n, |e, x: V4| {
-        let (i, r) = (e / KERN_ROWS, e % KERN_ROWS);
-        let k = &mut st.kernel[i];
-        if r < 3 {
-            for (c, &l) in x.to_array()[..3].iter().enumerate() {
-                k.l[(r, c)] = l as f64;
+    if full {
+        parts.push(Part::new(&b.kern, KERN_ROWS * n, move |el, x: V4| {
+            let (i, r) = (el / KERN_ROWS, el % KERN_ROWS);
+            let k = &mut kernel[i];
+            if r < 3 {
+                for (c, &l) in x.to_array()[..3].iter().enumerate() {
+                    k.l[(r, c)] = l as f64;
+                }
+                k.c[r] = x[3] as f64;
+            } else {
+                k.inv_s = x[0] as f64;
+                k.fallback = x[1] != 0.0;
             }
-            k.c[r] = x[3] as f64;
-        } else {
-            k.inv_s = x[0] as f64;
-            k.fallback = x[1] != 0.0;
-        }
-    });
-    st
+        }));
+    }
+    parts
 }
 
 /// How many particles' kernels fell back to `shepard` (the flag in each particle's last kernel row).
