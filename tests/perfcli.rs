@@ -138,18 +138,20 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     // The per-pass device times: null on the cpu engine and on adapters without timestamp queries, else one
     // positive time per step pass (lavapipe has them).
     let device_times = take("pass_device_ms");
-    // The host's recording time per step: null on the cpu engine, which records nothing.
+    // The host's recording and submitting time per step: null on the cpu engine, which records nothing.
     let record_us = take("host_record_us_per_step");
+    let submit_us = take("host_submit_us_per_step");
     all_finite(&b, "bench");
-    for ((us, e), r) in record_us.iter().zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
+    for (((rec, sub), e), r) in record_us.iter().zip(&submit_us).zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
         if e == "cpu" {
-            assert!(us.is_null(), "cpu: {us}");
+            assert!(rec.is_null() && sub.is_null(), "cpu: {rec}, {sub}");
             continue;
         }
-        // Recorded within the timed steps, so a part of their wall time.
-        let (us, step_us) = (us.as_f64().expect("gpu: host_record_us_per_step"), 1e6 * r["wall_s"].as_f64().unwrap() / 4.0);
-        assert!(us > 0.0 && us < step_us, "gpu: {us} us to record a step of {step_us} us");
-        assert!(stdout.contains("host time to record a step"), "{stdout}");
+        // Recorded and submitted within the timed steps, so a part of their wall time.
+        let step_us = 1e6 * r["wall_s"].as_f64().unwrap() / 4.0;
+        let (rec, sub) = (rec.as_f64().expect("gpu: host_record_us_per_step"), sub.as_f64().expect("gpu: host_submit_us_per_step"));
+        assert!(rec > 0.0 && sub > 0.0 && rec + sub < step_us, "gpu: {rec} + {sub} us to record and submit a step of {step_us} us");
+        assert!(stdout.contains("host time to record a step") && stdout.contains("to submit it"), "{stdout}");
     }
     let rows = b["rows"].as_array().unwrap();
     for (t, e) in device_times.iter().zip(engines.split(',')) {

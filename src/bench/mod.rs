@@ -105,6 +105,10 @@ pub struct Row {
     /// finished command buffer) [us]; null on the cpu engine. The engine records the next submission while the
     /// device runs the last, so on a device faster than that a step takes this long: the host's bound.
     pub host_record_us_per_step: Option<f64>,
+    /// gpu engine: the host time to submit one of the timed steps (`queue.submit` of the recorded batches, per
+    /// step) [us]; null on the cpu engine. Like the recording, it is host work that a device faster than it
+    /// waits for.
+    pub host_submit_us_per_step: Option<f64>,
     /// The host copy of the state that each output row of a run takes (`Engine::observe`), median of
     /// [`HOST_READS`] after the timed steps [ms]. On the gpu engine it is the device-to-host read-back; a run
     /// of `R` rows spends `R` times this on it (see `run::run_with`).
@@ -235,6 +239,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
     engine.host_record_s_per_step(); // from here on
+    engine.host_submit_s_per_step();
     let t = Instant::now();
     let chunks = SPREAD_CHUNKS.min(steps).max(1);
     let (mut chunk_ms, mut done) = (Vec::new(), 0);
@@ -248,6 +253,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     }
     let wall = t.elapsed().as_secs_f64();
     let host_record_us_per_step = engine.host_record_s_per_step().map(|s| 1e6 * s);
+    let host_submit_us_per_step = engine.host_submit_s_per_step().map(|s| 1e6 * s);
     let step_ms_spread = StepSpread::of(chunk_ms);
     let observe_ms = median_ms(|| drop(engine.observe()));
     let failure_check_ms = median_ms(|| {
@@ -305,6 +311,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         wall_s: wall,
         step_ms_spread,
         host_record_us_per_step,
+        host_submit_us_per_step,
         observe_ms,
         failure_check_ms,
         particle_steps_per_s: pss,
@@ -342,8 +349,12 @@ fn table(r: &Row) -> String {
     let _ = writeln!(out, "{} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} pair-interactions/s", r.steps, r.wall_s, r.particle_steps_per_s, r.pair_interactions_per_s);
     let sp = &r.step_ms_spread;
     let _ = writeln!(out, "ms per step in {} runs of the timed steps: median {:.3}, min {:.3}, max {:.3}", sp.chunks, sp.median_ms, sp.min_ms, sp.max_ms);
-    if let Some(us) = r.host_record_us_per_step {
-        let _ = writeln!(out, "host time to record a step: {us:.1} us (the least a step can take on this host, whatever the device)");
+    if let (Some(rec), Some(sub)) = (r.host_record_us_per_step, r.host_submit_us_per_step) {
+        let _ = writeln!(
+            out,
+            "host time to record a step: {rec:.1} us, to submit it: {sub:.1} us; {:.1} us in all (the least a step can take on this host, whatever the device)",
+            rec + sub
+        );
     }
     let _ = writeln!(out, "host reads: the state for an output row {:.3} ms, the failure counter {:.3} ms", r.observe_ms, r.failure_check_ms);
     let _ = writeln!(

@@ -210,6 +210,12 @@ pub trait Engine {
     fn host_record_s_per_step(&mut self) -> Option<f64> {
         None
     }
+    /// The host time spent handing the steps advanced since the last call to the device, per step [s] (gpu
+    /// engine: in `queue.submit`, wgpu's work on a finished command buffer; `None` on an engine that submits
+    /// nothing, or where no step was submitted since).
+    fn host_submit_s_per_step(&mut self) -> Option<f64> {
+        None
+    }
     /// How many particles' `corrected` kernel fell back to `shepard` (SPEC §7).
     fn kernel_fallbacks(&mut self) -> usize {
         self.snapshot().kernel.iter().filter(|k| k.fallback).count()

@@ -92,6 +92,9 @@ pub struct GpuEngine {
     /// Host seconds spent recording `advance`'s steps, and those steps, since `host_record_s_per_step` last
     /// read them.
     recording: (f64, u64),
+    /// Host seconds spent in `queue.submit` on `advance`'s batches, and their steps, since
+    /// `host_submit_s_per_step` last read them.
+    submitting: (f64, u64),
     /// Commands of whole batches (their steps, the buffer) recorded while the last batch ran, at most
     /// PREPARED_SIZES of them: the next `advance` submits one at once instead of recording it first while the
     /// device idles. Dropped where the passes change (a load, the fracture pass built).
@@ -152,6 +155,7 @@ impl GpuEngine {
             time: 0.0,
             dt: 0.0,
             recording: (0.0, 0),
+            submitting: (0.0, 0),
             prepared: Vec::new(),
         };
         memtrace("gpu engine: pipelines");
@@ -367,6 +371,11 @@ impl Engine for GpuEngine {
         (steps > 0).then(|| s / steps as f64)
     }
 
+    fn host_submit_s_per_step(&mut self) -> Option<f64> {
+        let (s, steps) = std::mem::take(&mut self.submitting);
+        (steps > 0).then(|| s / steps as f64)
+    }
+
     fn device_bytes(&self) -> Option<u64> {
         self.gpu.device.generate_allocator_report().map(|r| r.total_allocated_bytes)
     }
@@ -396,7 +405,10 @@ impl Engine for GpuEngine {
                 Some(k) => self.prepared.remove(k).1,
                 None => self.record_batch(batch),
             };
+            let t0 = Instant::now();
             let index = self.gpu.queue.submit([commands]);
+            self.submitting.0 += t0.elapsed().as_secs_f64();
+            self.submitting.1 += batch;
             for _ in 0..batch {
                 self.step += 1;
                 self.time += self.dt;
