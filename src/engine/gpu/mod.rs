@@ -95,6 +95,10 @@ pub struct GpuEngine {
     /// Host seconds spent in `queue.submit` on `advance`'s batches, and their steps, since
     /// `host_submit_s_per_step` last read them.
     submitting: (f64, u64),
+    /// Work handed to the device that may change the failure counter (steps, passes, loads), counted; and
+    /// the counter as last read, with that count: `failures` reads it again only after more such work.
+    work: u64,
+    failures_read: Option<(u64, u64)>,
     /// Commands of whole batches (their steps, the buffer) recorded while the last batch ran, at most
     /// PREPARED_SIZES of them: the next `advance` submits one at once instead of recording it first while the
     /// device idles. Dropped where the passes change (a load, the fracture pass built).
@@ -156,6 +160,8 @@ impl GpuEngine {
             dt: 0.0,
             recording: (0.0, 0),
             submitting: (0.0, 0),
+            work: 0,
+            failures_read: None,
             prepared: Vec::new(),
         };
         memtrace("gpu engine: pipelines");
@@ -282,6 +288,7 @@ impl Engine for GpuEngine {
     }
 
     fn load(&mut self, state: &State) {
+        self.work += 1;
         self.prepared.clear();
         self.f_off_zero = state.f_offset.iter().flatten().all(|&x| x == 0.0);
         if !self.f_off_zero && !self.buffers.f_off_full {
@@ -351,7 +358,14 @@ impl Engine for GpuEngine {
     }
 
     fn failures(&mut self) -> u64 {
-        transfer::download_failures(&self.gpu, &self.buffers)
+        match self.failures_read {
+            Some((work, count)) if work == self.work => count,
+            _ => {
+                let count = transfer::download_failures(&self.gpu, &self.buffers);
+                self.failures_read = Some((self.work, count));
+                count
+            }
+        }
     }
 
     fn active_pairs(&mut self) -> Vec<u32> {
@@ -397,6 +411,7 @@ impl Engine for GpuEngine {
     }
 
     fn start_advance(&mut self, steps: u64) -> Result<(), String> {
+        self.work += 1;
         let mut done = 0;
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         while done < steps {
@@ -436,6 +451,7 @@ impl Engine for GpuEngine {
     }
 
     fn run_pass(&mut self, pass: Pass) {
+        self.work += 1;
         let mut enc = self.encoder();
         self.record(&mut compute_pass(&mut enc), pass);
         self.gpu.queue.submit([enc.finish()]);

@@ -17,6 +17,7 @@ impl GpuEngine {
         if !self.gpu.timestamps || steps == 0 {
             return None;
         }
+        self.work += 1;
         let steps = steps.min(MAX_TIMED_STEPS) as u32;
         let per = STEP_PASSES.len() as u32;
         let count = 2 * per * steps;
