@@ -53,10 +53,17 @@ fn interrupted() -> &'static AtomicBool {
 /// [`THREADS_PER_PARTICLE`](crate::engine::gpu::THREADS_PER_PARTICLE) is refused here, where the gpu engine
 /// may be chosen, rather than be taken for an engine that cannot start.
 pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Result<(Box<dyn Engine>, String), String> {
+    check_engine_setting(kind)?;
+    Ok(crate::engine::select::make(kind, scene, quiet))
+}
+
+/// The engine settings from the environment that `kind` may use, refused by name where bad (the gpu engine's
+/// [`THREADS_PER_PARTICLE`](crate::engine::gpu::THREADS_PER_PARTICLE); nothing for the cpu engine).
+pub fn check_engine_setting(kind: EngineKind) -> Result<(), String> {
     if !matches!(kind, EngineKind::Cpu) {
         crate::engine::gpu::threads_per_particle_setting()?;
     }
-    Ok(crate::engine::select::make(kind, scene, quiet))
+    Ok(())
 }
 
 /// Largest particle speed and largest `J` of a state (for the CFL step).
@@ -197,6 +204,11 @@ impl RunState {
         self.ep_rows.extend(done.ep);
         (self.fragments, self.failed_particles) = (done.fragments, done.failed_particles);
         self.max_temperature = self.max_temperature.max(done.max_temperature);
+    }
+
+    /// Whether the CFL step is to be re-evaluated at this stop (`time.dt_update_every` steps since the last).
+    fn dt_update_due(&self, cfg: &Config) -> bool {
+        cfg.dt_update_every > 0 && self.done - self.last_dt_update >= cfg.dt_update_every
     }
 
     /// Rings: the means at the last stop before 40 us, and at the first after it the interpolated measurement.
@@ -372,7 +384,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
         // steps go to the device as soon as the state's copy is taken, before the host reads it: the device
         // then waits neither for the copy nor for the checks below. (Where the run ends here instead, by
         // a divergence, the engine is put back to this state after the loop.)
-        let time = (0..n).fold(at.0, |t, _| t + at.2);
+        let time = watch::time_after(at.0, at.2, n);
         let early = if overlap && !stop { next_advance_known(cfg, &rs, is_ring, steps_left(rs.done, time, rs.dt), time) } else { None };
         state = match early {
             Some(k) => {
@@ -411,7 +423,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
             diverged = d;
             break;
         }
-        if cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every {
+        if rs.dt_update_due(cfg) {
             let (v_max, j_max) = speed_and_dilatation(&state);
             rs.dt = scene.stable_dt(v_max, j_max);
             engine.set_dt(rs.dt);
@@ -465,7 +477,7 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
 /// whether or not this stop makes the measurement. `None` elsewhere: the run then decides after the row's
 /// checks, as the loop's `next_steps`.
 fn next_advance_known(cfg: &Config, rs: &RunState, is_ring: bool, left: u64, time: f64) -> Option<u64> {
-    if rs.done != rs.next_row || left == 0 || (cfg.dt_update_every > 0 && rs.done - rs.last_dt_update >= cfg.dt_update_every) {
+    if rs.done != rs.next_row || left == 0 || rs.dt_update_due(cfg) {
         return None;
     }
     // The next row is `chunk` steps on (RunState::begin_row).
@@ -481,11 +493,10 @@ fn next_advance_known(cfg: &Config, rs: &RunState, is_ring: bool, left: u64, tim
 /// `RINGSPH_OVERLAP_ROWS` says (`1`: on, `0`: off, on any engine; results are the same either way, to the
 /// bit, only when the work is done changes); `None`: as the engine has it ([`Engine::overlaps_rows`]).
 fn overlap_setting() -> Result<Option<bool>, String> {
-    match std::env::var("RINGSPH_OVERLAP_ROWS") {
-        Err(std::env::VarError::NotPresent) => Ok(None),
-        Ok(v) if v == "1" => Ok(Some(true)),
-        Ok(v) if v == "0" => Ok(Some(false)),
-        Ok(v) => Err(format!("RINGSPH_OVERLAP_ROWS = {v:?}: expected 1 (form output rows while the engine steps) or 0 (not)")),
-        Err(e) => Err(format!("RINGSPH_OVERLAP_ROWS: {e}")),
-    }
+    let expected = "1 (form output rows while the engine steps) or 0 (not)";
+    crate::engine::env_setting("RINGSPH_OVERLAP_ROWS", expected, |v| match v {
+        "1" => Some(true),
+        "0" => Some(false),
+        _ => None,
+    })
 }

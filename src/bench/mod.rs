@@ -414,9 +414,9 @@ impl Bandwidth {
 /// Every case on every engine; prints each table as it is done and writes `out/bench.json` at the end.
 pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, from: f64, out: &Path, command: &str) -> Result<BenchFile, String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    if engines.iter().any(|k| !matches!(k, EngineKind::Cpu)) {
-        // Before the output directory (make_engine checks it again).
-        crate::engine::gpu::threads_per_particle_setting()?;
+    // Before the output directory (make_engine checks it again for each case).
+    for &kind in engines {
+        crate::run::check_engine_setting(kind)?;
     }
     std::fs::create_dir_all(out).map_err(io)?;
     let mut bandwidth = Bandwidth::default();

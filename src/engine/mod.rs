@@ -42,6 +42,19 @@ pub enum Pass {
 
 pub const STEP_PASSES: [Pass; 6] = [Pass::Loading, Pass::Deformation, Pass::Stress, Pass::Fracture, Pass::Force, Pass::Position];
 
+/// The setting of environment variable `name`: `None` where it is not set, else its value as `parse` reads
+/// it; a value `parse` refuses is an error naming the variable, the value and what was `expected`.
+pub fn env_setting<T>(name: &str, expected: &str, parse: impl FnOnce(&str) -> Option<T>) -> Result<Option<T>, String> {
+    match std::env::var(name) {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) => match parse(&v) {
+            Some(t) => Ok(Some(t)),
+            None => Err(format!("{name} = {v:?}: expected {expected}")),
+        },
+        Err(e) => Err(format!("{name}: {e}")),
+    }
+}
+
 /// A host copy of everything that evolves, in f64, SI units. Tensors are row-major `[xx, xy, xz, yx, ...]`;
 /// symmetric tensors `[xx, yy, zz, xy, yz, xz]`.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]

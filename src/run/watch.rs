@@ -22,6 +22,12 @@ pub(crate) struct FractureWatch {
     pub(crate) on: bool,
 }
 
+/// The time `steps` steps of `dt` after `t`, as the engines accumulate it (one addition a step, so that it
+/// does not depend on how the steps are split).
+pub(crate) fn time_after(t: f64, dt: f64, steps: u64) -> f64 {
+    (0..steps).fold(t, |t, _| t + dt)
+}
+
 impl FractureWatch {
     /// The steps of an advance of `steps` up to its first check (all of them where nothing can fail).
     pub(crate) fn first_check(&self, steps: u64) -> u64 {
@@ -45,8 +51,7 @@ impl FractureWatch {
                 engine.advance(k)?;
             }
             done += k;
-            // The time as the engine accumulates it (so that it does not depend on how the steps are split).
-            (0..k).for_each(|_| t += dt);
+            t = time_after(t, dt, k);
             let f = engine.failures();
             if f != self.failures {
                 log.failed(scene, t, step0 + done, self.failures, f, || engine.observe()).map_err(|e| format!("the failure history ({} in the run directory): {e}", crate::output::failures::SPOOL))?;

@@ -43,14 +43,9 @@ pub const THREADS_PER_PARTICLE: &str = "RINGSPH_GPU_THREADS_PER_PARTICLE";
 /// The threads per particle that [`THREADS_PER_PARTICLE`] asks for (1 where it is not set); a value that
 /// is not a power of two up to 64 is refused by name.
 pub fn threads_per_particle_setting() -> Result<u32, String> {
-    match std::env::var(THREADS_PER_PARTICLE) {
-        Err(std::env::VarError::NotPresent) => Ok(1),
-        Ok(v) => match v.trim().parse::<u32>() {
-            Ok(t) if check_threads_per_particle(t).is_ok() => Ok(t),
-            _ => Err(format!("{THREADS_PER_PARTICLE} = {v:?}: expected the threads per particle of the gpu engine's pair loops, 1, 2, 4, 8, 16, 32 or 64")),
-        },
-        Err(e) => Err(format!("{THREADS_PER_PARTICLE}: {e}")),
-    }
+    let expected = "the threads per particle of the gpu engine's pair loops, 1, 2, 4, 8, 16, 32 or 64";
+    let threads = super::env_setting(THREADS_PER_PARTICLE, expected, |v| v.trim().parse::<u32>().ok().filter(|&t| check_threads_per_particle(t).is_ok()))?;
+    Ok(threads.unwrap_or(1))
 }
 
 /// A power of two that divides the workgroup (its lanes then sit in one workgroup).
@@ -270,6 +265,13 @@ impl GpuEngine {
     }
 }
 
+/// Seconds per step of host time accumulated as `(seconds, steps)` (`GpuEngine::recording`, `submitting`),
+/// taken out: the next call counts from zero. `None` where no step was counted.
+fn per_step(acc: &mut (f64, u64)) -> Option<f64> {
+    let (s, steps) = std::mem::take(acc);
+    (steps > 0).then(|| s / steps as f64)
+}
+
 /// A compute pass of `enc` for the engine's dispatches.
 fn compute_pass(enc: &mut wgpu::CommandEncoder) -> wgpu::ComputePass<'_> {
     enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("ringsph"), timestamp_writes: None })
@@ -381,13 +383,11 @@ impl Engine for GpuEngine {
     }
 
     fn host_record_s_per_step(&mut self) -> Option<f64> {
-        let (s, steps) = std::mem::take(&mut self.recording);
-        (steps > 0).then(|| s / steps as f64)
+        per_step(&mut self.recording)
     }
 
     fn host_submit_s_per_step(&mut self) -> Option<f64> {
-        let (s, steps) = std::mem::take(&mut self.submitting);
-        (steps > 0).then(|| s / steps as f64)
+        per_step(&mut self.submitting)
     }
 
     fn device_bytes(&self) -> Option<u64> {
