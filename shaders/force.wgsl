@@ -180,10 +180,8 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_ind
     let v_old = vel[i].xyz;
     let alpha = params.hourglass;
     let viscous = VISCOUS;
-    var f = sums[0];
-    var fstab = sums[1];
-    f = (f + fstab) * xi.w;
-    fstab *= xi.w;
+    let f = (sums[0] + sums[1]) * xi.w;
+    let fstab = sums[1] * xi.w;
     let m = ui.w;
     var a = f / m;
     let loaded = params.n_bodies > 0u;

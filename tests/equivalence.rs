@@ -350,9 +350,9 @@ fn load_snapshot_round_trip() {
 }
 
 /// Whole steps from rest with the bar's initial velocity field: 200 steps in both engines, both kernels, and
-/// the stabilised numerics (corrected, hourglass, viscosity).
-/// 200 steps on both engines; the last two with the gpu engine's rows split between 2 and 8 threads a
-/// particle (without viscosity the force pass's `main` writes the velocities, with it `integrate` does).
+/// the stabilised numerics (corrected, hourglass, viscosity); the last two with the gpu engine's rows split
+/// between 2 and 8 threads a particle (without viscosity the force pass's `main` writes the velocities, with
+/// it `integrate` does).
 #[test]
 fn steps_match() {
     let cases = [(KernelMode::Shepard, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 0.0, [0.0; 2], 1), (KernelMode::Corrected, 1.0, [1.0, 2.0], 1), (KernelMode::Corrected, 1.0, [0.0; 2], 2), (KernelMode::Corrected, 1.0, [1.0, 2.0], 8)];

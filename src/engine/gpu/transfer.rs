@@ -26,6 +26,14 @@ fn row_minus(t: &[f64; 9], r: usize, identity: f64) -> V4 {
     V4::new(d(0) as f32, d(1) as f32, d(2) as f32, 0.0)
 }
 
+/// Row `r` of a row-major tensor from a buffer row, `F` from `H` where `plus_identity` (`Fdot`, `F_off`
+/// as they are): [`row_minus`] undone.
+fn row_plus(t: &mut [f64; 9], r: usize, x: V4, plus_identity: bool) {
+    for (c, &v) in x.to_array()[..3].iter().enumerate() {
+        t[3 * r + c] = if plus_identity { v as f64 + if r == c { 1.0 } else { 0.0 } } else { v as f64 };
+    }
+}
+
 /// Uploads the evolving state (all of it but `kernel` when `st.kernel` is empty). Returns whether the
 /// kernel was uploaded.
 pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
@@ -138,8 +146,13 @@ pub fn download_loading(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<BodyLoadin
     let nb = scene.bodies.len();
     let rb = Readback::new(gpu, (nb * std::mem::size_of::<GpuBodyState>()) as u64);
     let mut out = vec![BodyLoading::default(); nb];
-    rb.items(gpu, &b.body_state, nb, |k, s: GpuBodyState| out[k] = s.to_loading(body_t_room(scene, &scene.bodies[k])));
+    rb.read(gpu, &mut loading_part(b, scene, &mut out));
     out
+}
+
+/// The bodies' loading states as a read-back part, into `out` (one per body where the sink is called).
+fn loading_part<'a>(b: &'a Buffers, scene: &'a Scene, out: &'a mut [BodyLoading]) -> Part<'a> {
+    Part::new(&b.body_state, scene.bodies.len(), move |k, s: GpuBodyState| out[k] = s.to_loading(body_t_room(scene, &scene.bodies[k])))
 }
 
 /// The cumulative failure count (one word).
@@ -249,28 +262,13 @@ fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bo
             acc[i] = xyz(x);
             wstab[i] = x[3] as f64;
         }),
-        Part::new(&b.hdef, MAT_ROWS * n, move |el, x: V4| {
-            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
-            for (c, &h) in x.to_array()[..3].iter().enumerate() {
-                f[i][3 * r + c] = h as f64 + if r == c { 1.0 } else { 0.0 };
-            }
-        }),
+        Part::new(&b.hdef, MAT_ROWS * n, move |el, x: V4| row_plus(&mut f[el / MAT_ROWS], el % MAT_ROWS, x, true)),
     ];
     if full {
-        parts.push(Part::new(&b.fdot, MAT_ROWS * n, move |el, x: V4| {
-            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
-            for (c, &fd) in x.to_array()[..3].iter().enumerate() {
-                fdot[i][3 * r + c] = fd as f64;
-            }
-        }));
+        parts.push(Part::new(&b.fdot, MAT_ROWS * n, move |el, x: V4| row_plus(&mut fdot[el / MAT_ROWS], el % MAT_ROWS, x, false)));
     }
     if f_off {
-        parts.push(Part::new(&b.f_off, MAT_ROWS * n, move |el, x: V4| {
-            let (i, r) = (el / MAT_ROWS, el % MAT_ROWS);
-            for (c, &o) in x.to_array()[..3].iter().enumerate() {
-                f_offset[i][3 * r + c] = o as f64;
-            }
-        }));
+        parts.push(Part::new(&b.f_off, MAT_ROWS * n, move |el, x: V4| row_plus(&mut f_offset[el / MAT_ROWS], el % MAT_ROWS, x, false)));
     }
     parts.push(Part::new(&b.stress, STRESS_ROWS * n, move |el, x: V4| {
         let i = el / STRESS_ROWS;
@@ -297,8 +295,7 @@ fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bo
     parts.push(Part::new(&b.flags, n, move |i, x: u32| failed[i] = x & FLAG_FAILED != 0));
     parts.push(Part::new(&b.active, scene.pairs.len().div_ceil(32), move |k, x: u32| active[k] = x));
     if scene.loading.is_some() {
-        let nb = scene.bodies.len();
-        parts.push(Part::new(&b.body_state, nb, move |k, x: GpuBodyState| loading[k] = x.to_loading(body_t_room(scene, &scene.bodies[k]))));
+        parts.push(loading_part(b, scene, loading));
     }
     if full {
         parts.push(Part::new(&b.kern, KERN_ROWS * n, move |el, x: V4| {
