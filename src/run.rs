@@ -9,7 +9,7 @@ use crate::analysis::divergence::{check_energy, check_state, Divergence};
 use crate::analysis::{energy_terms, necks, ring_means, series_row_of, zero_energy, EnergyLedger, EnergyTerms, SeriesRow};
 use crate::bench::hardware::memtrace;
 use crate::config::Config;
-use crate::engine::{Engine, EngineKind, State};
+use crate::engine::{EngineKind, State};
 use crate::loading::BodyMeans;
 use crate::output::failures::FailureLog;
 use crate::output::frames::{Mark, Recorder};
@@ -47,23 +47,6 @@ fn interrupted() -> &'static AtomicBool {
         let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
         flag
     })
-}
-
-/// The engine of `kind` for a scene and why it was chosen ([`crate::engine::select::make`]). A bad
-/// [`THREADS_PER_PARTICLE`](crate::engine::gpu::THREADS_PER_PARTICLE) is refused here, where the gpu engine
-/// may be chosen, rather than be taken for an engine that cannot start.
-pub fn make_engine(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Result<(Box<dyn Engine>, String), String> {
-    check_engine_setting(kind)?;
-    Ok(crate::engine::select::make(kind, scene, quiet))
-}
-
-/// The engine settings from the environment that `kind` may use, refused by name where bad (the gpu engine's
-/// [`THREADS_PER_PARTICLE`](crate::engine::gpu::THREADS_PER_PARTICLE); nothing for the cpu engine).
-pub fn check_engine_setting(kind: EngineKind) -> Result<(), String> {
-    if !matches!(kind, EngineKind::Cpu) {
-        crate::engine::gpu::threads_per_particle_setting()?;
-    }
-    Ok(())
 }
 
 /// Largest particle speed and largest `J` of a state (for the CFL step).
@@ -287,8 +270,8 @@ pub fn run_with(cfg: &Config, opts: &RunOptions, restart: Restart) -> Result<Sum
     let forced_overlap = overlap_setting()?;
     let scene = Arc::new(cfg.build_scene());
     memtrace("scene built");
-    // Before any output is written: make_engine refuses a bad engine setting.
-    let (mut engine, engine_choice) = make_engine(opts.engine, scene.clone(), opts.quiet)?;
+    // Before any output is written: select::make refuses a bad engine setting.
+    let (mut engine, engine_choice) = crate::engine::select::make(opts.engine, scene.clone(), opts.quiet)?;
     memtrace("engine built");
     std::fs::create_dir_all(&opts.out).map_err(io)?;
     let config_toml = cfg.to_toml();

@@ -19,7 +19,8 @@ use crate::engine::gpu::GpuEngine;
 use crate::engine::plan::Skipped;
 use crate::engine::{Engine, EngineKind, Pass, State, STEP_PASSES};
 use crate::output::write_atomic;
-use crate::run::{make_engine, speed_and_dilatation};
+use crate::engine::select;
+use crate::run::speed_and_dilatation;
 use crate::scene::Scene;
 
 pub use hardware::peak_rss;
@@ -235,7 +236,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     hardware::reset_peak_rss();
     let t0 = Instant::now();
     let scene = Arc::new(cfg.build_scene());
-    let (mut engine, engine_choice) = make_engine(kind, scene.clone(), true)?;
+    let (mut engine, engine_choice) = select::make(kind, scene.clone(), true)?;
     let from_time_s = start(&mut *engine, &scene, from)?;
     let setup_s = t0.elapsed().as_secs_f64();
     engine.host_record_s_per_step(); // from here on
@@ -414,9 +415,9 @@ impl Bandwidth {
 /// Every case on every engine; prints each table as it is done and writes `out/bench.json` at the end.
 pub fn bench(cases: &[Config], engines: &[EngineKind], steps: u64, from: f64, out: &Path, command: &str) -> Result<BenchFile, String> {
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    // Before the output directory (make_engine checks it again for each case).
+    // Before the output directory (select::make checks it again for each case).
     for &kind in engines {
-        crate::run::check_engine_setting(kind)?;
+        select::check_setting(kind)?;
     }
     std::fs::create_dir_all(out).map_err(io)?;
     let mut bandwidth = Bandwidth::default();

@@ -37,8 +37,24 @@ pub fn auto_choice(adapters: &[wgpu::AdapterInfo]) -> (EngineKind, String) {
 /// The engine of `kind` for a scene and the sentence saying which and why, e.g. `auto: cpu (only software
 /// adapters: llvmpipe (LLVM 15.0.6, 256 bits) [Vulkan, Cpu])`. `gpu` runs on any adapter and falls back to
 /// `cpu` (with a notice) when there is none; so does `auto` when the gpu engine fails on a hardware adapter.
-/// The sentence is printed on stderr unless `quiet`.
-pub fn make(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> (Box<dyn Engine>, String) {
+/// The sentence is printed on stderr unless `quiet`. A bad engine setting ([`check_setting`]) is refused
+/// first, rather than taken for a gpu engine that cannot start.
+pub fn make(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> Result<(Box<dyn Engine>, String), String> {
+    check_setting(kind)?;
+    Ok(make_checked(kind, scene, quiet))
+}
+
+/// The engine settings from the environment that `kind` may use, refused by name where bad (the gpu engine's
+/// [`THREADS_PER_PARTICLE`](super::gpu::THREADS_PER_PARTICLE); nothing for the cpu engine).
+pub fn check_setting(kind: EngineKind) -> Result<(), String> {
+    if !matches!(kind, EngineKind::Cpu) {
+        super::gpu::threads_per_particle_setting()?;
+    }
+    Ok(())
+}
+
+/// [`make`] once the settings are checked.
+fn make_checked(kind: EngineKind, scene: Arc<Scene>, quiet: bool) -> (Box<dyn Engine>, String) {
     let say = |line: String| {
         if !quiet {
             eprintln!("{line}");

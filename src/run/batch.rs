@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use super::finish::{finish, Ending};
 use super::progress::{Progress, Tick};
-use super::{interrupted, make_engine, ring_stop, speed_and_dilatation, RunState};
+use super::{interrupted, ring_stop, speed_and_dilatation, RunState};
 use crate::analysis::divergence::{check_state, Divergence};
 use crate::analysis::necks;
 use crate::config::Config;
@@ -112,7 +112,7 @@ pub fn run_batch(cfgs: &[Config], outs: &[PathBuf], opts: &BatchOptions) -> Resu
     }
     let scenes: Vec<Scene> = cfgs.iter().map(Config::build_scene).collect();
     let batched = Arc::new(Scene::batch(&scenes)?);
-    let (mut engine, engine_choice) = make_engine(opts.engine, batched.clone(), opts.quiet)?;
+    let (mut engine, engine_choice) = crate::engine::select::make(opts.engine, batched.clone(), opts.quiet)?;
     if !opts.quiet {
         eprintln!(
             "batch of {} x {}: {} particles, {} pairs; engine {} on {}",
