@@ -52,6 +52,8 @@ fn main() -> Result<(), String> {
             st
         }
     };
+    let baseline = std::env::var_os("RINGSPH_BENCH_BASELINE").is_some_and(|v| v == "1");
+    ringsph::engine::cpu::use_baseline_simd(baseline);
     engine.load(&state);
     engine.set_dt(state.dt);
     let mut per_pass = vec![0.0f64; STEP_PASSES.len()];
@@ -66,7 +68,8 @@ fn main() -> Result<(), String> {
     let (cpu, wall) = (cpu_seconds() - cpu0, wall0.elapsed().as_secs_f64());
     let end = engine.snapshot();
     let hash = end.u.iter().chain(&end.v).flatten().fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
-    println!("{case}, {} particles, from step {}, {reps} steps, {} rayon threads", scene.len(), state.step, rayon::current_num_threads());
+    let simd = if baseline { ", baseline SIMD" } else { "" };
+    println!("{case}, {} particles, from step {}, {reps} steps, {} rayon threads{simd}", scene.len(), state.step, rayon::current_num_threads());
     for (pass, t) in STEP_PASSES.iter().zip(&per_pass) {
         println!("  {:<12} {:8.3} ms CPU per step", format!("{pass:?}").to_lowercase(), 1e3 * t / reps as f64);
     }

@@ -67,8 +67,9 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
     assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
 }
 
-/// The force loop's stabilisation terms (hourglass and viscosity) run four pairs at a time, compiled for
-/// AVX2 where the CPU has it and for the baseline (SSE2) otherwise; both do the same IEEE operations, so
+/// The force loop's stabilisation terms (hourglass and viscosity), four pairs at a time, and the
+/// deformation sums are compiled for AVX2 where the CPU has it and for the baseline (SSE2) otherwise; both
+/// do the same IEEE operations, so
 /// the state after 30 steps of the stabilised scripted-failure bar, with viscosity, is the same to the
 /// last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
 /// results, by what this checks.)

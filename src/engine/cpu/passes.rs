@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
+use std::marker::PhantomData;
 use std::ops::Range;
 
 use super::lanes::{self, BlockLoop, L, LANES};
@@ -16,96 +17,111 @@ use super::{body_force, v3, CpuEngine, CHUNK};
 use crate::physics::kinematics::{det_minus_one, GradientSums};
 use crate::scene::Scene;
 
-/// What the deformation pass sums into per particle, for `u` (slot 0) and `v` (slot 1): `F` and `Fdot`
-/// themselves (`GradientSums::a`), with the `Wt` sums (`GradientSums::b`) beside them where some particle
-/// needs those (`W = true`).
+/// A particle's `F` and `Fdot` sums (`GradientSums::a` of `u` and of `v`) as the deformation loop adds to
+/// them: column `c` of both side by side, `cols[c] = [F[0,c], F[1,c], F[2,c], Fdot[0,c], Fdot[1,c],
+/// Fdot[2,c]]`, so that a pair's term is three runs of six products (`d g_c`, `d = [du, dv]`) that the
+/// compiler forms in vector registers. The same products and sums, element by element, as
+/// `GradientSums::add` on `u` and on `v` apart.
+type Cols = [[f64; 6]; 3];
+
+/// `cols += d (x) g`: element `(r, c)` gains `d[r] * g[c]`.
+#[inline(always)]
+fn add_cols(cols: &mut Cols, d: &[f64; 6], g: Vector3<f64>) {
+    for (col, &gc) in cols.iter_mut().zip(g.iter()) {
+        for (a, &dr) in col.iter_mut().zip(d) {
+            *a += dr * gc;
+        }
+    }
+}
+
+/// The `[F, Fdot]` of each particle as the deformation loop's [`Cols`], in their memory: both are 18 `f64`.
+fn as_cols(fd: &mut [[Matrix3<f64>; 2]]) -> &mut [Cols] {
+    const _: () = assert!(std::mem::size_of::<[Matrix3<f64>; 2]>() == std::mem::size_of::<Cols>());
+    const _: () = assert!(std::mem::align_of::<[Matrix3<f64>; 2]>() == std::mem::align_of::<Cols>());
+    // SAFETY: `Matrix3<f64>` is an array of 9 `f64` (nalgebra's `ArrayStorage`, `repr(transparent)` over
+    // `[[f64; 3]; 3]`), so both types are 18 `f64` of the same size and alignment (checked above), with
+    // every bit pattern valid; the borrow of `fd` passes to the result.
+    unsafe { std::slice::from_raw_parts_mut(fd.as_mut_ptr().cast::<Cols>(), fd.len()) }
+}
+
+/// `[F sum, Fdot sum]` as matrices.
+fn matrices_of(cols: &Cols) -> [Matrix3<f64>; 2] {
+    let m = |o: usize| Matrix3::from_fn(|r, c| cols[c][o + r]);
+    [m(0), m(3)]
+}
+
+/// What the deformation pass sums into per particle: the [`Cols`] of `F` and `Fdot`, with the `Wt` sums
+/// (`GradientSums::b` of `u` and `v`) beside them where some particle needs those (`W = true`).
 trait DeformationSums {
-    /// Slot `k`'s `GradientSums::a`, and its `b` where it has one.
-    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>);
+    fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>);
 }
 
-/// A particle's `F` and `Fdot` sums and its `Wt` sums.
-type WithWt<'a> = (&'a mut [Matrix3<f64>; 2], &'a mut [Vector3<f64>; 2]);
-
-impl DeformationSums for WithWt<'_> {
+impl DeformationSums for (&mut Cols, &mut [Vector3<f64>; 2]) {
     #[inline(always)]
-    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>) {
-        (&mut self.0[k], Some(&mut self.1[k]))
+    fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>) {
+        (&mut *self.0, Some(&mut *self.1))
     }
 }
 
-impl DeformationSums for [Matrix3<f64>; 2] {
+impl DeformationSums for Cols {
     #[inline(always)]
-    fn slot(&mut self, k: usize) -> (&mut Matrix3<f64>, Option<&mut Vector3<f64>>) {
-        (&mut self[k], None)
+    fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>) {
+        (self, None)
     }
 }
 
-/// `GradientSums::add` of the pair `(j, i)` from the pair `(i, j)`'s `df = f_j - f_i` and `gw = gradWt_ij`:
-/// the term with both signs flipped, exactly (`vi` is the volume of the lower particle `i`).
-#[inline(always)]
-fn add_mirrored<const W: bool>((a, b): (&mut Matrix3<f64>, Option<&mut Vector3<f64>>), df: Vector3<f64>, vi: f64, w: f64, gw: Vector3<f64>) {
-    let g = gw * vi;
-    for c in 0..3 {
-        let mut col = a.column_mut(c);
-        col += df * g[c];
-    }
-    if W {
-        *b.expect("W sums have a Wt part") -= df * (vi * w);
-    }
+/// The deformation sums of one block's half pairs; `W`: with the `Wt` sums (`GradientSums::b`). The pair
+/// `(j, i)`'s term from the pair `(i, j)`'s `d = f_j - f_i` and `gw = gradWt_ij` is the term with both
+/// signs flipped, exactly: `d (x) (gw V_i)`, and `-d V_i Wt` for the `Wt` sum.
+struct DeformationLoop<'a, const W: bool, A> {
+    topo: &'a Topology<'a>,
+    u: &'a [Vector3<f64>],
+    v: &'a [Vector3<f64>],
+    vol: &'a [f64],
+    sums: PhantomData<A>,
 }
 
-/// The deformation sums of one block's half pairs; `W`: with the `Wt` sums (`GradientSums::b`).
-fn deformation_block<const W: bool, A: DeformationSums>(
-    topo: &Topology,
-    u: &[Vector3<f64>],
-    v: &[Vector3<f64>],
-    vol: &[f64],
-    acc: &mut Scatter<A>,
-    block: Range<usize>,
-) {
-    let mut rows = Rows::default();
-    for i in block {
-        let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
-        let (ui, vi, voli) = (u[i], v[i], vol[i]);
-        for p in topo.half_pairs(i, &mut rows) {
-            let (du, dv) = (u[p.j] - ui, v[p.j] - vi);
-            let w = if W { p.w } else { 0.0 };
-            if p.to_i {
-                add::<W>(&mut su, du, vol[p.j], w, p.g);
-                add::<W>(&mut sv, dv, vol[p.j], w, p.g);
+impl<const W: bool, A: DeformationSums> BlockLoop for DeformationLoop<'_, W, A> {
+    type Acc = A;
+
+    #[inline(always)]
+    fn block(&self, acc: &mut Scatter<A>, block: Range<usize>) {
+        let DeformationLoop { topo, u, v, vol, .. } = self;
+        let mut rows = Rows::default();
+        for i in block {
+            let (mut sa, mut sb): (Cols, [Vector3<f64>; 2]) = Default::default();
+            let (ui, vi, voli) = (u[i], v[i], vol[i]);
+            for p in topo.half_pairs(i, &mut rows) {
+                let (du, dv) = (u[p.j] - ui, v[p.j] - vi);
+                let d = [du.x, du.y, du.z, dv.x, dv.y, dv.z];
+                if p.to_i {
+                    let vj = vol[p.j];
+                    add_cols(&mut sa, &d, p.g * vj);
+                    if W {
+                        sb[0] += du * (vj * p.w);
+                        sb[1] += dv * (vj * p.w);
+                    }
+                }
+                if p.to_j {
+                    let (a, b) = acc.at(p.j).sums();
+                    add_cols(a, &d, p.g * voli);
+                    if let Some(b) = b.filter(|_| W) {
+                        b[0] -= du * (voli * p.w);
+                        b[1] -= dv * (voli * p.w);
+                    }
+                }
             }
-            if p.to_j {
-                let s = acc.at(p.j);
-                add_mirrored::<W>(s.slot(0), du, voli, w, p.g);
-                add_mirrored::<W>(s.slot(1), dv, voli, w, p.g);
+            let (a, b) = acc.at(i).sums();
+            for (col, own) in a.iter_mut().zip(&sa) {
+                for (x, y) in col.iter_mut().zip(own) {
+                    *x += y;
+                }
+            }
+            if let Some(b) = b {
+                b[0] += sb[0];
+                b[1] += sb[1];
             }
         }
-        let s = acc.at(i);
-        merge(s.slot(0), &su);
-        merge(s.slot(1), &sv);
-    }
-}
-
-/// `GradientSums::add`, with the `Wt` sum only where `W`.
-#[inline(always)]
-fn add<const W: bool>(s: &mut GradientSums, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
-    if W {
-        s.add(df, vj, w, gw);
-    } else {
-        let g = gw * vj;
-        for c in 0..3 {
-            let mut col = s.a.column_mut(c);
-            col += df * g[c];
-        }
-    }
-}
-
-/// Adds a row's own sums; without a `b` slot, `s.b` is zero (`W = false` never adds to it).
-fn merge((a, b): (&mut Matrix3<f64>, Option<&mut Vector3<f64>>), s: &GradientSums) {
-    *a += s.a;
-    if let Some(b) = b {
-        *b += s.b;
     }
 }
 
@@ -141,16 +157,19 @@ impl CpuEngine {
         let kept: Vec<(usize, [Matrix3<f64>; 2])> = (0..mp.len()).filter(|&i| mp[i].failed).map(|i| (i, self.fd[i])).collect();
         self.fd.par_iter_mut().with_min_len(CHUNK).for_each(|fd| *fd = [Matrix3::zeros(); 2]);
         let mut wt = Vec::new();
+        let cols = as_cols(&mut self.fd);
         if with_w {
             wt = vec![[Vector3::zeros(); 2]; u.len()];
-            let mut both: Vec<WithWt> = self.fd.iter_mut().zip(wt.iter_mut()).collect();
-            self.half.run(&mut both, |acc, block| deformation_block::<true, _>(&topo, u, v, vol, acc, block));
+            let mut both: Vec<(&mut Cols, &mut [Vector3<f64>; 2])> = cols.iter_mut().zip(wt.iter_mut()).collect();
+            let sums = DeformationLoop::<true, _> { topo: &topo, u, v, vol, sums: PhantomData };
+            self.half.run(&mut both, |acc, block| lanes::run_block(&sums, acc, block));
         } else {
-            self.half.run(&mut self.fd, |acc, block| deformation_block::<false, _>(&topo, u, v, vol, acc, block));
+            let sums = DeformationLoop::<false, _> { topo: &topo, u, v, vol, sums: PhantomData };
+            self.half.run(cols, |acc, block| lanes::run_block(&sums, acc, block));
         }
         self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
             if !mp[i].failed {
-                let [a_u, a_v] = *fd;
+                let [a_u, a_v] = matrices_of(&as_cols(std::slice::from_mut(fd))[0]);
                 let [b_u, b_v] = wt.get(i).copied().unwrap_or([Vector3::zeros(); 2]);
                 *fd = finish(i, &GradientSums { a: a_u, b: b_u }, &GradientSums { a: a_v, b: b_v });
             }
