@@ -57,12 +57,14 @@ fn main() -> Result<(), String> {
     engine.load(&state);
     engine.set_dt(state.dt);
     let mut per_pass = vec![0.0f64; STEP_PASSES.len()];
+    let mut per_pass_wall = vec![0.0f64; STEP_PASSES.len()];
     let (cpu0, wall0) = (cpu_seconds(), Instant::now());
     for _ in 0..reps {
         for (k, &pass) in STEP_PASSES.iter().enumerate() {
-            let t = cpu_seconds();
+            let (t, w) = (cpu_seconds(), Instant::now());
             engine.run_pass(pass);
             per_pass[k] += cpu_seconds() - t;
+            per_pass_wall[k] += w.elapsed().as_secs_f64();
         }
     }
     let (cpu, wall) = (cpu_seconds() - cpu0, wall0.elapsed().as_secs_f64());
@@ -70,8 +72,9 @@ fn main() -> Result<(), String> {
     let hash = end.u.iter().chain(&end.v).flatten().fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
     let simd = if baseline { ", baseline SIMD" } else { "" };
     println!("{case}, {} particles, from step {}, {reps} steps, {} rayon threads{simd}", scene.len(), state.step, rayon::current_num_threads());
-    for (pass, t) in STEP_PASSES.iter().zip(&per_pass) {
-        println!("  {:<12} {:8.3} ms CPU per step", format!("{pass:?}").to_lowercase(), 1e3 * t / reps as f64);
+    for ((pass, t), w) in STEP_PASSES.iter().zip(&per_pass).zip(&per_pass_wall) {
+        let per_step = |x: f64| 1e3 * x / reps as f64;
+        println!("  {:<12} {:8.3} ms CPU per step, {:.3} ms wall", format!("{pass:?}").to_lowercase(), per_step(*t), per_step(*w));
     }
     println!("  step         {:8.3} ms CPU, {:.3} ms wall", 1e3 * cpu / reps as f64, 1e3 * wall / reps as f64);
     println!("  hash of u, v {hash:016x}");
