@@ -34,7 +34,9 @@ fn add_cols(cols: &mut Cols, d: &[f64; 6], g: Vector3<f64>) {
     }
 }
 
-/// The `[F, Fdot]` of each particle as the deformation loop's [`Cols`], in their memory: both are 18 `f64`.
+/// The memory of each particle's `[F, Fdot]` as room for the deformation loop's [`Cols`] (both are 18
+/// `f64`; the layouts differ): the pass zeroes it, sums into it as `Cols`, and then writes each particle's
+/// `[F, Fdot]` over it from those sums ([`matrices_of`]).
 fn as_cols(fd: &mut [[Matrix3<f64>; 2]]) -> &mut [Cols] {
     const _: () = assert!(std::mem::size_of::<[Matrix3<f64>; 2]>() == std::mem::size_of::<Cols>());
     const _: () = assert!(std::mem::align_of::<[Matrix3<f64>; 2]>() == std::mem::align_of::<Cols>());
@@ -356,5 +358,31 @@ impl BlockLoop for ForceLoop<'_> {
             out[0] += force;
             out[1] += fstab;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The loop's six-wide sums are `GradientSums::add` on `u` and on `v` apart, bit for bit, over a row of
+    /// terms of mixed magnitudes, also when formed in the memory of an `[F, Fdot]` (`as_cols`).
+    #[test]
+    fn six_wide_sums_are_the_gradient_sums_bit_for_bit() {
+        let wobble = |k: usize| ((k * 7 + 3) as f64 * 0.37).sin() * 10f64.powi(k as i32 % 9 - 4);
+        let (mut su, mut sv) = (GradientSums::default(), GradientSums::default());
+        let mut fd = vec![[Matrix3::identity(), Matrix3::repeat(2.0)]];
+        let cols = &mut as_cols(&mut fd)[0];
+        *cols = [[0.0; 6]; 3];
+        for p in 0..40 {
+            let v3 = |o: usize| Vector3::new(wobble(p * 9 + o), wobble(p * 9 + o + 1), wobble(p * 9 + o + 2));
+            let (du, dv, gw, vj) = (v3(0), v3(3), v3(6), 1e-12 * (1.0 + wobble(p)));
+            su.add(du, vj, 0.0, gw);
+            sv.add(dv, vj, 0.0, gw);
+            add_cols(cols, &[du.x, du.y, du.z, dv.x, dv.y, dv.z], gw * vj);
+        }
+        let [a_u, a_v] = matrices_of(cols);
+        assert_eq!(a_u.map(f64::to_bits), su.a.map(f64::to_bits));
+        assert_eq!(a_v.map(f64::to_bits), sv.a.map(f64::to_bits));
     }
 }
