@@ -72,11 +72,11 @@ fn main() -> Result<(), String> {
     let hash = end.u.iter().chain(&end.v).flatten().fold(0u64, |h, x| h.rotate_left(5) ^ x.to_bits());
     let simd = if baseline { ", baseline SIMD" } else { "" };
     println!("{case}, {} particles, from step {}, {reps} steps, {} rayon threads{simd}", scene.len(), state.step, rayon::current_num_threads());
+    let per_step = |x: f64| 1e3 * x / reps as f64;
     for ((pass, t), w) in STEP_PASSES.iter().zip(&per_pass).zip(&per_pass_wall) {
-        let per_step = |x: f64| 1e3 * x / reps as f64;
         println!("  {:<12} {:8.3} ms CPU per step, {:.3} ms wall", format!("{pass:?}").to_lowercase(), per_step(*t), per_step(*w));
     }
-    println!("  step         {:8.3} ms CPU, {:.3} ms wall", 1e3 * cpu / reps as f64, 1e3 * wall / reps as f64);
+    println!("  step         {:8.3} ms CPU, {:.3} ms wall", per_step(cpu), per_step(wall));
     println!("  hash of u, v {hash:016x}");
     Ok(())
 }

@@ -69,9 +69,8 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
 
 /// The force loop's stabilisation terms (hourglass and viscosity), four pairs at a time, and the
 /// deformation sums are compiled for AVX2 where the CPU has it and for the baseline (SSE2) otherwise; both
-/// do the same IEEE operations, so
-/// the state after 30 steps of the stabilised scripted-failure bar, with viscosity, is the same to the
-/// last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
+/// do the same IEEE operations, so the state after 30 steps of the stabilised scripted-failure bar, with
+/// viscosity, is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
 /// results, by what this checks.)
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {

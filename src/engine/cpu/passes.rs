@@ -53,12 +53,16 @@ fn matrices_of(cols: &Cols) -> [Matrix3<f64>; 2] {
 }
 
 /// What the deformation pass sums into per particle: the [`Cols`] of `F` and `Fdot`, with the `Wt` sums
-/// (`GradientSums::b` of `u` and `v`) beside them where some particle needs those (`W = true`).
+/// (`GradientSums::b` of `u` and `v`) beside them where some particle needs those.
 trait DeformationSums {
+    /// Whether the `Wt` sums are there ([`DeformationSums::sums`] gives them).
+    const WT: bool;
     fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>);
 }
 
 impl DeformationSums for (&mut Cols, &mut [Vector3<f64>; 2]) {
+    const WT: bool = true;
+
     #[inline(always)]
     fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>) {
         (&mut *self.0, Some(&mut *self.1))
@@ -66,16 +70,18 @@ impl DeformationSums for (&mut Cols, &mut [Vector3<f64>; 2]) {
 }
 
 impl DeformationSums for Cols {
+    const WT: bool = false;
+
     #[inline(always)]
     fn sums(&mut self) -> (&mut Cols, Option<&mut [Vector3<f64>; 2]>) {
         (self, None)
     }
 }
 
-/// The deformation sums of one block's half pairs; `W`: with the `Wt` sums (`GradientSums::b`). The pair
-/// `(j, i)`'s term from the pair `(i, j)`'s `d = f_j - f_i` and `gw = gradWt_ij` is the term with both
-/// signs flipped, exactly: `d (x) (gw V_i)`, and `-d V_i Wt` for the `Wt` sum.
-struct DeformationLoop<'a, const W: bool, A> {
+/// The deformation sums of one block's half pairs into `A`, with the `Wt` sums (`GradientSums::b`) where
+/// `A` has them. The pair `(j, i)`'s term from the pair `(i, j)`'s `d = f_j - f_i` and `gw = gradWt_ij` is
+/// the term with both signs flipped, exactly: `d (x) (gw V_i)`, and `-d V_i Wt` for the `Wt` sum.
+struct DeformationLoop<'a, A> {
     topo: &'a Topology<'a>,
     u: &'a [Vector3<f64>],
     v: &'a [Vector3<f64>],
@@ -83,7 +89,7 @@ struct DeformationLoop<'a, const W: bool, A> {
     sums: PhantomData<A>,
 }
 
-impl<const W: bool, A: DeformationSums> BlockLoop for DeformationLoop<'_, W, A> {
+impl<A: DeformationSums> BlockLoop for DeformationLoop<'_, A> {
     type Acc = A;
 
     #[inline(always)]
@@ -99,7 +105,7 @@ impl<const W: bool, A: DeformationSums> BlockLoop for DeformationLoop<'_, W, A> 
                 if p.to_i {
                     let vj = vol[p.j];
                     add_cols(&mut sa, &d, p.g * vj);
-                    if W {
+                    if A::WT {
                         sb[0] += du * (vj * p.w);
                         sb[1] += dv * (vj * p.w);
                     }
@@ -107,7 +113,7 @@ impl<const W: bool, A: DeformationSums> BlockLoop for DeformationLoop<'_, W, A> 
                 if p.to_j {
                     let (a, b) = acc.at(p.j).sums();
                     add_cols(a, &d, p.g * voli);
-                    if let Some(b) = b.filter(|_| W) {
+                    if let Some(b) = b {
                         b[0] -= du * (voli * p.w);
                         b[1] -= dv * (voli * p.w);
                     }
@@ -163,10 +169,10 @@ impl CpuEngine {
         if with_w {
             wt = vec![[Vector3::zeros(); 2]; u.len()];
             let mut both: Vec<(&mut Cols, &mut [Vector3<f64>; 2])> = cols.iter_mut().zip(wt.iter_mut()).collect();
-            let sums = DeformationLoop::<true, _> { topo: &topo, u, v, vol, sums: PhantomData };
+            let sums = DeformationLoop { topo: &topo, u, v, vol, sums: PhantomData };
             self.half.run(&mut both, |acc, block| lanes::run_block(&sums, acc, block));
         } else {
-            let sums = DeformationLoop::<false, _> { topo: &topo, u, v, vol, sums: PhantomData };
+            let sums = DeformationLoop { topo: &topo, u, v, vol, sums: PhantomData };
             self.half.run(cols, |acc, block| lanes::run_block(&sums, acc, block));
         }
         self.fd.par_iter_mut().enumerate().with_min_len(CHUNK).for_each(|(i, fd)| {
