@@ -7,10 +7,14 @@
 # writing everything (adapter, logs, bench.json, the run's summary.json,
 # nvidia-smi -q where present) to one folder, in under 8 minutes (a timeout per step). It builds nothing
 # and needs no network: it takes binaries already built, target/release/ringsph-gpu (`cargo build --release`)
-# and the test binaries in target/ci (`cargo test --profile ci --no-run`), or all of them from BINS=DIR.
+# and the test binaries in target/ci (`cargo test --profile ci --no-run`), or all of them from BINS=DIR
+# (or BINS=DIR.tar.xz, as `pack` writes it, unpacked into a temporary folder first).
 #   benches/gpu.sh                 # into $OUT, else ./gpu-run-<UTC time>
 #   QUICK=1 benches/gpu.sh         # the first equivalence test binary, bar-5k for 8 steps, 20 steps of 7kv
-#   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR (small enough to carry)
+#   benches/gpu.sh pack DIR        # stripped copies of the binaries into DIR, and DIR.tar.xz of them (~1/4
+#                                  # the size: what to carry to a machine that cannot build)
+#   ARCHIVE=FILE benches/gpu.sh    # also everything written, as one FILE (tar.gz), for a caller that takes
+#                                  # back a few files only
 set -u
 root="$(cd "$(dirname "$0")/.." && pwd)"
 TESTS=(equivalence equivalence_fracture equivalence_ring shaders)
@@ -33,8 +37,15 @@ if [ "${1:-}" = "pack" ]; then
         [ -n "$b" ] || { echo "error: no test binary $t: cargo test --profile ci --no-run" >&2; exit 1; }
         objcopy --strip-debug "$b" "$dir/$t"
     done
-    du -sh "$dir"
+    tar -cJf "$dir.tar.xz" -C "$(dirname "$dir")" "$(basename "$dir")" || exit 1
+    du -sh "$dir" "$dir.tar.xz"
     exit 0
+fi
+
+if [ -n "${BINS:-}" ] && [ "${BINS%.tar.xz}" != "$BINS" ]; then
+    unpacked="$(mktemp -d)"
+    tar -xJf "$BINS" -C "$unpacked" || { echo "error: cannot unpack BINS=$BINS" >&2; exit 1; }
+    BINS="$unpacked/$(basename "${BINS%.tar.xz}")"
 fi
 
 OUT="${OUT:-$PWD/gpu-run-$(date -u +%Y%m%dT%H%M%SZ)}"
@@ -124,4 +135,7 @@ log "run 7kv: rc $rc"
 [ $rc -eq 0 ] || fails=$((fails + 1))
 grep -E "^(7kv: |error)" "$OUT/run-7kv.log" | grep -v XDG_RUNTIME_DIR | tail -1 | tee -a "$OUT/gpu.log"
 log "done: $fails step(s) failed; everything in $OUT"
+if [ -n "${ARCHIVE:-}" ]; then
+    tar -czf "$ARCHIVE" -C "$(dirname "$OUT")" "$(basename "$OUT")" || fails=$((fails + 1))
+fi
 [ $fails -eq 0 ]
