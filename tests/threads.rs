@@ -68,9 +68,10 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
 }
 
 /// The force loop's stabilisation terms (hourglass and viscosity), four pairs at a time, and the
-/// deformation sums are compiled for AVX2 where the CPU has it and for the baseline (SSE2) otherwise; both
-/// do the same IEEE operations, so the state after 30 steps of the stabilised scripted-failure bar, with
-/// viscosity, is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
+/// deformation sums are compiled for AVX2 and FMA where the CPU has both and for the baseline (SSE2)
+/// otherwise; both do the same IEEE operations (the deformation sums' fused multiply-adds are one FMA
+/// instruction in the first and libm's exactly rounded `fma` in the second), so the state after 30 steps of
+/// the stabilised scripted-failure bar, with viscosity, is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
 /// results, by what this checks.)
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
@@ -90,7 +91,7 @@ fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
     };
     let (avx2, baseline) = (run(false), run(true));
     #[cfg(target_arch = "x86_64")]
-    println!("AVX2 on this CPU: {} (without it both runs take the baseline)", std::arch::is_x86_feature_detected!("avx2"));
+    println!("AVX2 and FMA on this CPU: {} (without them both runs take the baseline)", std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"));
     assert!(avx2.u.iter().any(|u| u != &[0.0; 3]));
     assert_eq!(avx2.active, baseline.active);
     assert_eq!((&avx2.u, &avx2.v, &avx2.acc, &avx2.f), (&baseline.u, &baseline.v, &baseline.acc, &baseline.f));

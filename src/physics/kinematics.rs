@@ -30,10 +30,12 @@ impl GradientSums {
     #[inline(always)]
     pub fn add(&mut self, df: Vector3<f64>, vj: f64, w: f64, gw: Vector3<f64>) {
         let g = gw * vj;
-        // Column by column (nalgebra is column-major): a += df g^T.
+        // a += df g^T, each element's product and sum rounded once (`mul_add`, as the cpu engine's
+        // deformation loop forms them).
         for c in 0..3 {
-            let col = &mut self.a.column_mut(c);
-            *col += df * g[c];
+            for r in 0..3 {
+                self.a[(r, c)] = df[r].mul_add(g[c], self.a[(r, c)]);
+            }
         }
         self.b += df * (vj * w);
     }

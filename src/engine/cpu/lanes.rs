@@ -201,13 +201,15 @@ pub(super) trait BlockLoop {
 /// ([`use_baseline_simd`](super::use_baseline_simd)).
 pub(super) static BASELINE: AtomicBool = AtomicBool::new(false);
 
-/// Runs `l.block` compiled for AVX2 where the CPU has it (four lanes a register; x86-64's baseline, SSE2,
-/// has two), else as compiled for the baseline. The same IEEE operations run either way (no fused
-/// multiply-add is enabled), so results do not depend on which variant runs.
+/// Runs `l.block` compiled for AVX2 and FMA where the CPU has both (four lanes a register; x86-64's
+/// baseline, SSE2, has two), else as compiled for the baseline. The same IEEE operations run either way, so
+/// results do not depend on which variant runs: the compiler fuses no multiply and add by itself (Rust does
+/// not contract), and where the code asks for one, `f64::mul_add` (the deformation sums, `passes.rs`), it
+/// is rounded once in both variants (the FMA instruction here, libm's `fma` in the baseline).
 pub(super) fn run_block<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
     #[cfg(target_arch = "x86_64")]
-    if !BASELINE.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") {
-        #[target_feature(enable = "avx2")]
+    if !BASELINE.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        #[target_feature(enable = "avx2,fma")]
         unsafe fn avx2<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
             l.block(acc, block)
         }
