@@ -2,9 +2,10 @@
 //! ~60 operations a pair, and the viscosity, two square roots, two divisions and a branch a pair) on
 //! lanes of `[f64; 4]`, which the compiler turns into vector instructions (one AVX2 register a lane set
 //! where the CPU has it, [`run_block`]). The loops' lighter terms (the internal force, the deformation and
-//! XSPH sums) stay one pair at a time: in lanes they gained nothing (measured), being bound by their loads
-//! and scatters, not their arithmetic. The deformation sums run through [`run_block`] too, one pair at a
-//! time in a layout of runs of six (`passes.rs`, `Cols`) that AVX2 forms a register at a time. Every lane's
+//! XSPH sums) stay one pair at a time: in lanes they gained nothing (measured), their gathers costing what
+//! the wider arithmetic saved. The deformation sums run through [`run_block`] too, one pair at a time in a
+//! layout of runs of six (`passes.rs`, `Cols`) that AVX2 forms a register at a time, with fused
+//! multiply-adds (which cut that pass's time by a fifth: its arithmetic counts). Every lane's
 //! arithmetic is the scalar code's, operation for operation and in the same order (nalgebra's: `m * v` row
 //! by row as `(m0 v0 + m1 v1) + m2 v2`, `a.dot(b)` as `(a0 b0 + a1 b1) + a2 b2`), so results are
 //! bit-identical to computing one pair at a time (tests below).
