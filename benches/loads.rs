@@ -49,7 +49,7 @@ fn main() -> Result<(), String> {
     let rounds = env("RINGSPH_BENCH_ROUNDS", 5)?;
     let gpu = ringsph::engine::gpu::device::open()?;
     println!("adapter: {}", gpu.describe());
-    println!("max uniform binding {} B, max storage binding {} B", gpu.limits.max_uniform_buffer_binding_size, gpu.limits.max_storage_buffer_binding_size);
+    println!("max uniform binding {} B, max storage binding {} B, {} storage buffers a stage", gpu.limits.max_uniform_buffer_binding_size, gpu.limits.max_storage_buffer_binding_size, gpu.limits.max_storage_buffers_per_shader_stage);
     let d = &gpu.device;
     // 45,056 threads (bar-45k's particles; a multiple of 512, so that `i ^ (8 k)` stays below it).
     let n: u32 = 45_056;

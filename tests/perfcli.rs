@@ -141,7 +141,24 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     // The host's recording and submitting time per step: null on the cpu engine, which records nothing.
     let record_us = take("host_record_us_per_step");
     let submit_us = take("host_submit_us_per_step");
+    // The device's dispatches a step and what one costs on the adapter: null on the cpu engine.
+    let dispatch_fields = ["dispatches_per_step", "indirect_dispatches_per_step", "dispatch_us", "empty_indirect_dispatch_us"];
+    let dispatch: Vec<Vec<serde_json::Value>> = dispatch_fields.iter().map(|f| take(f)).collect();
     all_finite(&b, "bench");
+    for (k, e) in engines.split(',').enumerate() {
+        let [count, indirect, us, empty_us] = [0, 1, 2, 3].map(|f| &dispatch[f][k]);
+        if e == "cpu" {
+            assert!(count.is_null() && indirect.is_null() && us.is_null() && empty_us.is_null(), "cpu: {count} {indirect} {us} {empty_us}");
+            continue;
+        }
+        // A bar step: deformation, stress, force, position, and the fracture pass (damage is on in the bars:
+        // decide, apply and renormalise indirect, then the reset), recorded whether or not anything fails.
+        assert_eq!((count.as_u64(), indirect.as_u64()), (Some(8), Some(3)), "gpu: dispatches a step");
+        // The probe's time: positive; the empty indirect dispatch's is a difference of two timings (finite).
+        assert!(us.as_f64().expect("gpu: dispatch_us") > 0.0, "gpu: dispatch_us = {us}");
+        assert!(empty_us.as_f64().expect("gpu: empty_indirect_dispatch_us").is_finite(), "gpu: {empty_us}");
+        assert!(stdout.contains("device dispatches: 8 a step (3 of them indirect)"), "{stdout}");
+    }
     for (((rec, sub), e), r) in record_us.iter().zip(&submit_us).zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
         if e == "cpu" {
             assert!(rec.is_null() && sub.is_null(), "cpu: {rec}, {sub}");

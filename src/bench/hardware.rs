@@ -1,5 +1,6 @@
 //! What the hardware gives: the copy bandwidth of host memory (a memcpy) and of a GPU adapter (a
-//! buffer-to-buffer copy), the process's peak resident memory, and its CPU time.
+//! buffer-to-buffer copy), what a dispatch costs on the adapter, the process's peak resident memory, and
+//! its CPU time.
 
 use std::time::Instant;
 
@@ -48,6 +49,81 @@ pub fn gpu_copy_bandwidth() -> Result<f64, String> {
         }
     }
     Ok(2.0 * bytes as f64 / best)
+}
+
+/// What a dispatch costs on a GPU adapter, by wall time over many in one compute pass ([`gpu_dispatch_cost`]).
+#[derive(Clone, Copy, Debug)]
+pub struct DispatchCost {
+    /// A dispatch of the probe's threads right after one that wrote the buffer it reads and writes (so with
+    /// the barrier between them that the engine's passes have) [us].
+    pub dependent_us: f64,
+    /// An indirect dispatch of zero workgroups between two such, binding the same buffer (the fracture
+    /// pass's dispatches on a step where nothing fails) [us]; the difference of two timings, so near zero it
+    /// may come out slightly negative.
+    pub empty_indirect_us: f64,
+}
+
+/// Dispatches of each timing of [`gpu_dispatch_cost`]; the best of [`DISPATCH_ROUNDS`] is kept.
+const DISPATCHES: u32 = 256;
+const DISPATCH_ROUNDS: usize = 3;
+
+/// The probe of [`gpu_dispatch_cost`]: each thread adds one to its `vec4f`.
+const DISPATCH_PROBE: &str = "
+@group(0) @binding(0) var<storage, read_write> data: array<vec4f>;
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3u) {
+    if (gid.x < arrayLength(&data)) {
+        data[gid.x] += vec4f(1.0);
+    }
+}
+";
+
+/// What a dispatch costs on the adapter (a device of its own), with `threads` threads in workgroups of 64
+/// (as the engine's per-particle passes): [`DISPATCHES`] dependent dispatches of a probe that adds one to a
+/// `vec4f` a thread, recorded in one compute pass and timed from submission to completion, against the
+/// same with an indirect dispatch of zero workgroups between each two; the best of [`DISPATCH_ROUNDS`]
+/// rounds of each. It tells how much of a step's time on a device is the step's dispatches themselves.
+pub fn gpu_dispatch_cost(threads: u32) -> Result<DispatchCost, String> {
+    use wgpu::util::DeviceExt;
+    let gpu = crate::engine::gpu::device::open()?;
+    let d = &gpu.device;
+    let data = d.create_buffer(&wgpu::BufferDescriptor { label: Some("probe data"), size: threads.max(1) as u64 * 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
+    let args = d.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("probe args"), contents: bytemuck::cast_slice(&[0u32, 1, 1]), usage: wgpu::BufferUsages::INDIRECT });
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("probe"), source: wgpu::ShaderSource::Wgsl(DISPATCH_PROBE.into()) });
+    let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor { label: Some("probe"), layout: None, module: &module, entry_point: Some("main"), compilation_options: Default::default(), cache: None });
+    let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("probe"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[wgpu::BindGroupEntry { binding: 0, resource: data.as_entire_binding() }],
+    });
+    let groups = threads.max(1).div_ceil(64);
+    let time = |dispatches: u32, with_empty: bool| {
+        let mut enc = d.create_command_encoder(&Default::default());
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            cp.set_pipeline(&pipeline);
+            cp.set_bind_group(0, &bind_group, &[]);
+            for _ in 0..dispatches {
+                cp.dispatch_workgroups(groups, 1, 1);
+                if with_empty {
+                    cp.dispatch_workgroups_indirect(&args, 0);
+                }
+            }
+        }
+        let commands = enc.finish();
+        let t = Instant::now();
+        gpu.queue.submit([commands]);
+        gpu.wait();
+        t.elapsed().as_secs_f64()
+    };
+    time(4, true); // the pipeline's first use
+    let (mut plain, mut with_empty) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..DISPATCH_ROUNDS {
+        plain = plain.min(time(DISPATCHES, false));
+        with_empty = with_empty.min(time(DISPATCHES, true));
+    }
+    let per = |s: f64| 1e6 * s / DISPATCHES as f64;
+    Ok(DispatchCost { dependent_us: per(plain), empty_indirect_us: per(with_empty - plain) })
 }
 
 /// Peak resident set size of this process [bytes] (Linux `VmHWM`), if known.

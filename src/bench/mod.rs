@@ -110,6 +110,17 @@ pub struct Row {
     /// step) [us]; null on the cpu engine. Like the recording, it is host work that a device faster than it
     /// waits for.
     pub host_submit_us_per_step: Option<f64>,
+    /// gpu engine: the dispatches one step records on the device (`Engine::dispatches_per_step`); null on the
+    /// cpu engine.
+    pub dispatches_per_step: Option<u32>,
+    /// gpu engine: how many of those are indirect (the fracture pass's: zero workgroups while nothing fails).
+    pub indirect_dispatches_per_step: Option<u32>,
+    /// gpu engine: what a dispatch of the case's particle count in threads costs on the adapter right after
+    /// one that wrote its buffer (`hardware::gpu_dispatch_cost`, a trivial probe on a device of its own)
+    /// [us]; null on the cpu engine.
+    pub dispatch_us: Option<f64>,
+    /// gpu engine: what an indirect dispatch of zero workgroups costs between two such (the same probe) [us].
+    pub empty_indirect_dispatch_us: Option<f64>,
     /// The host copy of the state that each output row of a run takes (`Engine::observe`), median of
     /// [`HOST_READS`] after the timed steps [ms]. On the gpu engine it is the device-to-host read-back; a run
     /// of `R` rows spends `R` times this on it (see `run::run_with`).
@@ -273,7 +284,9 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let plan = engine.passes(&scene);
     let name = engine.name();
     let adapter = engine.adapter();
+    let dispatches = engine.dispatches_per_step();
     drop(engine);
+    let dispatch_cost = if dispatches.is_some() { Some(hardware::gpu_dispatch_cost(scene.len() as u32)?) } else { None };
     let ms_of = |p: Pass| pass_ms.iter().find(|t| t.pass == pass_name(p)).map_or(0.0, |t| t.ms);
     let holder = |pass: &str| match pass {
         "xsph" => Pass::Position,
@@ -313,6 +326,10 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         step_ms_spread,
         host_record_us_per_step,
         host_submit_us_per_step,
+        dispatches_per_step: dispatches.map(|d| d.0),
+        indirect_dispatches_per_step: dispatches.map(|d| d.1),
+        dispatch_us: dispatch_cost.map(|c| c.dependent_us),
+        empty_indirect_dispatch_us: dispatch_cost.map(|c| c.empty_indirect_us),
         observe_ms,
         failure_check_ms,
         particle_steps_per_s: pss,
@@ -358,6 +375,14 @@ fn table(r: &Row) -> String {
         );
     }
     let _ = writeln!(out, "host reads: the state for an output row {:.3} ms, the failure counter {:.3} ms", r.observe_ms, r.failure_check_ms);
+    if let (Some(k), Some(ind), Some(x), Some(y)) = (r.dispatches_per_step, r.indirect_dispatches_per_step, r.dispatch_us, r.empty_indirect_dispatch_us) {
+        let _ = writeln!(
+            out,
+            "device dispatches: {k} a step ({ind} of them indirect); on this adapter one of {} threads after one that wrote its buffer takes {x:.1} us, an indirect one of zero workgroups {y:.1} us: ~{:.0} us a step of dispatches alone while nothing fails",
+            r.particles,
+            (k - ind) as f64 * x + ind as f64 * y
+        );
+    }
     let _ = writeln!(
         out,
         "~{:.0} bytes per particle-step: {:.2} GB/s of {:.2} GB/s copy bandwidth ({:.1}%)",

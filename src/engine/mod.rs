@@ -278,4 +278,9 @@ pub trait Engine {
     fn device_bytes(&self) -> Option<u64> {
         None
     }
+    /// The dispatches a step records on the device, and how many of them are indirect (gpu); `None` where
+    /// nothing is dispatched.
+    fn dispatches_per_step(&self) -> Option<(u32, u32)> {
+        None
+    }
 }

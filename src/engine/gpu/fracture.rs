@@ -111,6 +111,9 @@ impl FracturePass {
         self.renormalise.dispatch_indirect(cp, 0, &b.touch_args);
         self.reset.dispatch_groups(cp, 0, 1, 1);
     }
+
+    /// The dispatches `record` makes, and how many of them are indirect.
+    pub const DISPATCHES: (u32, u32) = (4, 3);
 }
 
 /// The particles a load hands to the next fracture pass: failed, with a pair still active (as

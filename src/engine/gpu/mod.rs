@@ -230,6 +230,15 @@ impl GpuEngine {
         }
     }
 
+    /// The dispatches that `record` puts into a step (all [`super::STEP_PASSES`]), and how many of them are
+    /// indirect (the fracture pass's, sized on the device).
+    fn step_dispatches(&self) -> (u32, u32) {
+        let loading = if self.loading.is_some() { LoadingPass::DISPATCHES } else { 0 };
+        let fracture = if self.fracture.is_some() { FracturePass::DISPATCHES } else { (0, 0) };
+        // deformation, stress, force (1 or 2), position
+        (loading + 2 + self.force.dispatches() + 1 + fracture.0, fracture.1)
+    }
+
     /// The commands of `steps` whole steps, in one compute pass; the host time it took goes to `recording`.
     fn record_batch(&mut self, steps: u64) -> wgpu::CommandBuffer {
         let t0 = Instant::now();
@@ -388,6 +397,10 @@ impl Engine for GpuEngine {
 
     fn host_submit_s_per_step(&mut self) -> Option<f64> {
         per_step(&mut self.submitting)
+    }
+
+    fn dispatches_per_step(&self) -> Option<(u32, u32)> {
+        Some(self.step_dispatches())
     }
 
     fn device_bytes(&self) -> Option<u64> {

@@ -164,6 +164,9 @@ impl LoadingPass {
         self.program.dispatch_groups(cp, 1, self.n_bodies, 1);
         self.program.dispatch(cp, 2, n);
     }
+
+    /// The dispatches `record` makes (a scene with currents has a body and a particle).
+    pub const DISPATCHES: u32 = 3;
 }
 
 /// `H = F - I` and `Fdot` (SPEC §2): `deformation.wgsl`, `Buffers::threads_per_particle` threads a particle.
@@ -281,6 +284,11 @@ impl ForcePass {
         if self.viscous {
             self.program.dispatch(cp, 1, n);
         }
+    }
+
+    /// The dispatches `record` makes.
+    pub fn dispatches(&self) -> u32 {
+        1 + u32::from(self.viscous)
     }
 }
 
