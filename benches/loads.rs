@@ -11,8 +11,7 @@
 //! their reads, not their arithmetic (README, "Speed and memory"). Environment: `RINGSPH_BENCH_REPS`
 //! (dispatches a round, default 20), `RINGSPH_BENCH_ROUNDS` (default 5).
 
-use std::time::Instant;
-
+use ringsph::bench::hardware::Probe;
 use wgpu::util::DeviceExt;
 
 /// The shader of one way of reading: `decl` binds `data` (and `data2`), `read` adds the neighbour `j`'s
@@ -87,46 +86,26 @@ fn main() -> Result<(), String> {
         ("3 vec4f", 3, 12, shader(BUF4, "s += data[3u * j] + data[3u * j + 1u] + data[3u * j + 2u];"), false, false),
         ("texture", 1, 4, shader("@group(0) @binding(0) var data: texture_2d<f32>;", "s += textureLoad(data, vec2u(j % p.y, j / p.y), 0);"), false, true),
     ];
-    let programs: Vec<(wgpu::ComputePipeline, wgpu::BindGroup)> = ways
+    let probes: Vec<Probe> = ways
         .iter()
         .map(|(name, _, _, src, with_two, with_texture)| {
-            let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(name), source: wgpu::ShaderSource::Wgsl(src.as_str().into()) });
-            let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor { label: Some(name), layout: None, module: &module, entry_point: Some("main"), compilation_options: Default::default(), cache: None });
             let first = if *with_texture { wgpu::BindingResource::TextureView(&view) } else { data.as_entire_binding() };
-            let mut entries = vec![
-                wgpu::BindGroupEntry { binding: 0, resource: first },
-                wgpu::BindGroupEntry { binding: 1, resource: out.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: p.as_entire_binding() },
-            ];
+            let mut resources = vec![first, out.as_entire_binding(), p.as_entire_binding()];
             if *with_two {
-                entries.push(wgpu::BindGroupEntry { binding: 3, resource: data2.as_entire_binding() });
+                resources.push(data2.as_entire_binding());
             }
-            let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(name), layout: &pipeline.get_bind_group_layout(0), entries: &entries });
-            (pipeline, bind_group)
+            Probe::new(&gpu, name, src, resources)
         })
         .collect();
-    let time = |(pipeline, bind_group): &(wgpu::ComputePipeline, wgpu::BindGroup), reps: u32| {
-        let start = Instant::now();
-        let mut enc = d.create_command_encoder(&Default::default());
-        {
-            let mut cp = enc.begin_compute_pass(&Default::default());
-            cp.set_pipeline(pipeline);
-            cp.set_bind_group(0, bind_group, &[]);
-            for _ in 0..reps {
-                cp.dispatch_workgroups(n.div_ceil(64), 1, 1);
-            }
-        }
-        gpu.queue.submit([enc.finish()]);
-        gpu.wait();
-        start.elapsed().as_secs_f64() / reps as f64
-    };
-    for prog in &programs {
-        time(prog, 2);
+    let groups = n.div_ceil(64);
+    let time = |probe: &Probe, reps: u32| probe.time(&gpu, groups, reps, None) / reps as f64;
+    for probe in &probes {
+        time(probe, 2);
     }
     let mut seconds = vec![Vec::new(); ways.len()];
     for _ in 0..rounds {
-        for (w, prog) in programs.iter().enumerate() {
-            seconds[w].push(time(prog, reps));
+        for (w, probe) in probes.iter().enumerate() {
+            seconds[w].push(time(probe, reps));
         }
     }
     let median = |v: &mut Vec<f64>| {

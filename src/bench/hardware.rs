@@ -78,6 +78,47 @@ fn main(@builtin(global_invocation_id) gid: vec3u) {
 }
 ";
 
+/// A compute shader of the adapter measurements (entry `main`), with its bind group: `resources` are
+/// bindings 0, 1, ... of group 0 in that order. Shared by [`gpu_dispatch_cost`] and `benches/loads.rs`.
+pub struct Probe {
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+}
+
+impl Probe {
+    pub fn new(gpu: &crate::engine::gpu::device::Gpu, label: &str, wgsl: &str, resources: Vec<wgpu::BindingResource<'_>>) -> Probe {
+        let d = &gpu.device;
+        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(wgsl.into()) });
+        let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor { label: Some(label), layout: None, module: &module, entry_point: Some("main"), compilation_options: Default::default(), cache: None });
+        let entries: Vec<wgpu::BindGroupEntry> = resources.into_iter().enumerate().map(|(b, resource)| wgpu::BindGroupEntry { binding: b as u32, resource }).collect();
+        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(label), layout: &pipeline.get_bind_group_layout(0), entries: &entries });
+        Probe { pipeline, bind_group }
+    }
+
+    /// Wall seconds from submission to completion of `dispatches` dispatches of `groups` workgroups,
+    /// recorded in one compute pass, each followed by an indirect dispatch with the arguments in `between`
+    /// where that is given.
+    pub fn time(&self, gpu: &crate::engine::gpu::device::Gpu, groups: u32, dispatches: u32, between: Option<&wgpu::Buffer>) -> f64 {
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut cp = enc.begin_compute_pass(&Default::default());
+            cp.set_pipeline(&self.pipeline);
+            cp.set_bind_group(0, &self.bind_group, &[]);
+            for _ in 0..dispatches {
+                cp.dispatch_workgroups(groups, 1, 1);
+                if let Some(args) = between {
+                    cp.dispatch_workgroups_indirect(args, 0);
+                }
+            }
+        }
+        let commands = enc.finish();
+        let t = Instant::now();
+        gpu.queue.submit([commands]);
+        gpu.wait();
+        t.elapsed().as_secs_f64()
+    }
+}
+
 /// What a dispatch costs on the adapter (a device of its own), with `threads` threads in workgroups of 64
 /// (as the engine's per-particle passes): [`DISPATCHES`] dependent dispatches of a probe that adds one to a
 /// `vec4f` a thread, recorded in one compute pass and timed from submission to completion, against the
@@ -89,38 +130,13 @@ pub fn gpu_dispatch_cost(threads: u32) -> Result<DispatchCost, String> {
     let d = &gpu.device;
     let data = d.create_buffer(&wgpu::BufferDescriptor { label: Some("probe data"), size: threads.max(1) as u64 * 16, usage: wgpu::BufferUsages::STORAGE, mapped_at_creation: false });
     let args = d.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("probe args"), contents: bytemuck::cast_slice(&[0u32, 1, 1]), usage: wgpu::BufferUsages::INDIRECT });
-    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some("probe"), source: wgpu::ShaderSource::Wgsl(DISPATCH_PROBE.into()) });
-    let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor { label: Some("probe"), layout: None, module: &module, entry_point: Some("main"), compilation_options: Default::default(), cache: None });
-    let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("probe"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &[wgpu::BindGroupEntry { binding: 0, resource: data.as_entire_binding() }],
-    });
+    let probe = Probe::new(&gpu, "dispatch probe", DISPATCH_PROBE, vec![data.as_entire_binding()]);
     let groups = threads.max(1).div_ceil(64);
-    let time = |dispatches: u32, with_empty: bool| {
-        let mut enc = d.create_command_encoder(&Default::default());
-        {
-            let mut cp = enc.begin_compute_pass(&Default::default());
-            cp.set_pipeline(&pipeline);
-            cp.set_bind_group(0, &bind_group, &[]);
-            for _ in 0..dispatches {
-                cp.dispatch_workgroups(groups, 1, 1);
-                if with_empty {
-                    cp.dispatch_workgroups_indirect(&args, 0);
-                }
-            }
-        }
-        let commands = enc.finish();
-        let t = Instant::now();
-        gpu.queue.submit([commands]);
-        gpu.wait();
-        t.elapsed().as_secs_f64()
-    };
-    time(4, true); // the pipeline's first use
+    probe.time(&gpu, groups, 4, Some(&args)); // the pipeline's first use
     let (mut plain, mut with_empty) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..DISPATCH_ROUNDS {
-        plain = plain.min(time(DISPATCHES, false));
-        with_empty = with_empty.min(time(DISPATCHES, true));
+        plain = plain.min(probe.time(&gpu, groups, DISPATCHES, None));
+        with_empty = with_empty.min(probe.time(&gpu, groups, DISPATCHES, Some(&args)));
     }
     let per = |s: f64| 1e6 * s / DISPATCHES as f64;
     Ok(DispatchCost { dependent_us: per(plain), empty_indirect_us: per(with_empty - plain) })
