@@ -44,6 +44,7 @@ fi
 
 if [ -n "${BINS:-}" ] && [ "${BINS%.tar.xz}" != "$BINS" ]; then
     unpacked="$(mktemp -d)"
+    trap 'rm -rf "$unpacked"' EXIT
     tar -xJf "$BINS" -C "$unpacked" || { echo "error: cannot unpack BINS=$BINS" >&2; exit 1; }
     BINS="$unpacked/$(basename "${BINS%.tar.xz}")"
 fi
