@@ -321,6 +321,11 @@ fn cone_table_covers_what_f32_cannot_decide() {
 /// work 6.3e-4), the first fracture at the same time to the gpu engine's resolution (it looks for cuts once
 /// per submission of `check_every` steps, the cpu engine every step) and place, the same fragments and the
 /// failed particles within 2%. About two minutes on lavapipe.
+/// The run goes to 18 us, past the last change of the fragment count on either engine: the fifth fragment
+/// comes off at 14.25 us on the cpu engine and, on the gpu engine, at 15.26 us with the deformation and
+/// stress passes fused in one dispatch and before 15 us with them apart (2026-12-21, lavapipe), the same f32
+/// operations differently contracted by the shader compiler. The run ended at 15 us before that: between
+/// the two.
 #[test]
 fn bar_5k_breaks_alike_on_both_engines() {
     use ringsph::engine::EngineKind;
@@ -330,9 +335,9 @@ fn bar_5k_breaks_alike_on_both_engines() {
     }
     // The shipped numerics (corrected, hourglass control, F continuous across renormalisation) with a twenty
     // times faster damage law and 500 m/s, so that the bar breaks within a short run (measured on cpu: first
-    // fracture 7.87 us at the defect, 207 failed by 15 us); with the specified damage law it does not break
+    // fracture 7.87 us at the defect, 207 failed by 18 us); with the specified damage law it does not break
     // in 100 us.
-    let sets = ["damage.S=\"0.03125 MPa\"", "bar.v_end=\"500 m/s\"", "time.end=\"15 us\""];
+    let sets = ["damage.S=\"0.03125 MPa\"", "bar.v_end=\"500 m/s\"", "time.end=\"18 us\""];
     let cpu = common::run_case("bar-5k", &sets, EngineKind::Cpu, None, "break-cpu");
     let gpu = common::run_case("bar-5k", &sets, EngineKind::Gpu, None, "break-gpu");
     let (c, g) = (&cpu.summary, &gpu.summary);
@@ -341,8 +346,9 @@ fn bar_5k_breaks_alike_on_both_engines() {
     println!("first fracture: gpu - cpu = {:.3e} s, gpu resolution {:.3e} s, cpu {:.3e} s", tg - tc, g.first_fracture_resolution_s, c.first_fracture_resolution_s);
     // The gpu engine looks for the cut once per submission of `check_every` steps. The failures that lead to
     // it are decided in f32 against f64 near D = D_c (below), so either engine can reach it a few steps
-    // first: the two times are within one submission of each other (measured: the gpu 10 cpu steps, 4.4e-8
-    // s, earlier; a submission is 2.8e-7 s), at the same sections.
+    // first: the two times are within one submission of each other (measured: the gpu 36 cpu steps, 1.6e-7
+    // s, later, with the fused deformation and stress pass; 10 steps, 4.4e-8 s, earlier with the two apart;
+    // a submission is 2.8e-7 s), at the same sections.
     assert!((tg - tc).abs() <= g.first_fracture_resolution_s + 1e-15, "first fracture at {tc:e} s (cpu), {tg:e} s (gpu)");
     assert_eq!(c.first_fracture_at, g.first_fracture_at);
     // Up to the first failure the runs are the same computation in f64 and f32: every column agrees.
@@ -356,8 +362,9 @@ fn bar_5k_breaks_alike_on_both_engines() {
         assert!(figure <= tol, "{name}: {figure}");
     }
     // After it, which particle fails at which step is decided in f32 against f64 near D = D_c, and the
-    // failures feed each other: measured 207 (cpu) against 206 (gpu) failed at the end, at most 3 apart in a
-    // row, 5 fragments on both. The outcome agrees: the same fragments, failed particles within 2%.
+    // failures feed each other: measured 207 (cpu) against 206 (gpu) failed at the end, at most 7 apart in a
+    // row (the gpu's failures lagging from 13.6 us), 5 fragments on both. The outcome agrees: the same
+    // fragments, failed particles within 2%.
     let worst_rows = fc.iter().zip(&fg).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("failed particles: cpu {} gpu {}; largest difference in a row {worst_rows}; fragments {} / {}", c.failed_particles, g.failed_particles, c.fragments, g.fragments);
     common::assert_same_breakup(c, g);

@@ -41,6 +41,9 @@ fn gpu_engine_on_gl_matches_cpu() {
     let Some(gpu) = common::gpu_engine(&Arc::new(cfg.build_scene())) else { return };
     let adapter = gpu.adapter();
     assert!(adapter.contains("[Gl,"), "WGPU_BACKEND=gl gave a non-GL adapter: {adapter}");
+    // GL binds 16 storage buffers a stage: its steps run the deformation and stress passes apart (the
+    // fused pass is the Vulkan adapters'), so the runs below check that path.
+    assert!(!gpu.fuses_deformation_and_stress(), "GL bound the fused deformation and stress pass's 18 storage buffers");
     drop(gpu);
 
     let mut r = common::Report::new();

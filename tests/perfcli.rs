@@ -144,20 +144,26 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     // The device's dispatches a step and what one costs on the adapter: null on the cpu engine.
     let dispatch_fields = ["dispatches_per_step", "indirect_dispatches_per_step", "dispatch_us", "empty_indirect_dispatch_us"];
     let dispatch: Vec<Vec<serde_json::Value>> = dispatch_fields.iter().map(|f| take(f)).collect();
+    // Whether the deformation and stress passes are one dispatch: on the gpu engine where the adapter binds
+    // the fused pass (Vulkan adapters), never on the cpu engine.
+    let fused: Vec<bool> = take("fuses_deformation_and_stress").iter().map(|f| f.as_bool().expect("fuses_deformation_and_stress")).collect();
     all_finite(&b, "bench");
     for (k, e) in engines.split(',').enumerate() {
         let [count, indirect, us, empty_us] = [0, 1, 2, 3].map(|f| &dispatch[f][k]);
         if e == "cpu" {
             assert!(count.is_null() && indirect.is_null() && us.is_null() && empty_us.is_null(), "cpu: {count} {indirect} {us} {empty_us}");
+            assert!(!fused[k], "cpu: fuses_deformation_and_stress");
             continue;
         }
-        // A bar step: deformation, stress, force, position, and the fracture pass (damage is on in the bars:
-        // decide, apply and renormalise indirect, then the reset), recorded whether or not anything fails.
-        assert_eq!((count.as_u64(), indirect.as_u64()), (Some(8), Some(3)), "gpu: dispatches a step");
+        // A bar step: deformation and stress (one dispatch where fused, else two), force, position, and the
+        // fracture pass (damage is on in the bars: decide, apply and renormalise indirect, then the reset),
+        // recorded whether or not anything fails.
+        let want = if fused[k] { 7 } else { 8 };
+        assert_eq!((count.as_u64(), indirect.as_u64()), (Some(want), Some(3)), "gpu: dispatches a step");
         // The probe's time: positive; the empty indirect dispatch's is a difference of two timings (finite).
         assert!(us.as_f64().expect("gpu: dispatch_us") > 0.0, "gpu: dispatch_us = {us}");
         assert!(empty_us.as_f64().expect("gpu: empty_indirect_dispatch_us").is_finite(), "gpu: {empty_us}");
-        assert!(stdout.contains("device dispatches: 8 a step (3 of them indirect)"), "{stdout}");
+        assert!(stdout.contains(&format!("device dispatches: {want} a step (3 of them indirect)")), "{stdout}");
     }
     for (((rec, sub), e), r) in record_us.iter().zip(&submit_us).zip(engines.split(',')).zip(b["rows"].as_array().unwrap()) {
         if e == "cpu" {
@@ -171,14 +177,18 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
         assert!(stdout.contains("host time to record a step") && stdout.contains("to submit it"), "{stdout}");
     }
     let rows = b["rows"].as_array().unwrap();
-    for (t, e) in device_times.iter().zip(engines.split(',')) {
+    for ((t, e), &fused) in device_times.iter().zip(engines.split(',')).zip(&fused) {
         if e == "cpu" || t.is_null() {
             assert!(t.is_null(), "{e}: {t}");
             continue;
         }
         all_finite(t, "pass_device_ms");
-        assert_eq!(names(t), ["loading", "deformation", "stress", "fracture", "force", "position"]);
-        for p in t.as_array().unwrap().iter().filter(|p| ["deformation", "stress", "force", "position"].contains(&p["pass"].as_str().unwrap())) {
+        if fused {
+            assert_eq!(names(t), ["loading", "deformation+stress", "fracture", "force", "position"]);
+        } else {
+            assert_eq!(names(t), ["loading", "deformation", "stress", "fracture", "force", "position"]);
+        }
+        for p in t.as_array().unwrap().iter().filter(|p| ["deformation", "deformation+stress", "stress", "force", "position"].contains(&p["pass"].as_str().unwrap())) {
             assert!(p["ms"].as_f64().unwrap() > 0.0, "{e}: {p}");
         }
         assert!(stdout.contains("device time per pass"), "{stdout}");

@@ -115,6 +115,9 @@ pub struct Row {
     pub dispatches_per_step: Option<u32>,
     /// gpu engine: how many of those are indirect (the fracture pass's: zero workgroups while nothing fails).
     pub indirect_dispatches_per_step: Option<u32>,
+    /// Whether a step forms `F`, `Fdot` and the stress update in one dispatch (`Engine::fuses_deformation_and_stress`:
+    /// the gpu engine where the adapter binds the fused pass's 18 storage buffers; false on the cpu engine).
+    pub fuses_deformation_and_stress: bool,
     /// gpu engine: what a dispatch of the case's particle count in threads costs on the adapter right after
     /// one that wrote its buffer (`hardware::gpu_dispatch_cost`, a trivial probe on a device of its own)
     /// [us]; null on the cpu engine.
@@ -275,7 +278,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let reps = (steps / 4).max(1);
     let pass_ms: Vec<PassTime> =
         [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
-    let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(p, ms)| PassTime { pass: pass_name(p), ms }).collect());
+    let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(pass, ms)| PassTime { pass, ms }).collect());
     let peak_host_bytes = peak_rss().unwrap_or(0);
     // With --from, the toggled engines below time their pass at this case's state (after the timed steps;
     // taken after the peak memory so as not to count in it).
@@ -285,6 +288,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let name = engine.name();
     let adapter = engine.adapter();
     let dispatches = engine.dispatches_per_step();
+    let fused = engine.fuses_deformation_and_stress();
     drop(engine);
     let dispatch_cost = if dispatches.is_some() { Some(hardware::gpu_dispatch_cost(scene.len() as u32)?) } else { None };
     let ms_of = |p: Pass| pass_ms.iter().find(|t| t.pass == pass_name(p)).map_or(0.0, |t| t.ms);
@@ -308,7 +312,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         let (pass_ms_on, pass_ms_off) = if on { (case_ms, other_ms) } else { (other_ms, case_ms) };
         term_costs.push(TermCost { term: term.into(), pass: pass_name(pass), on_in_case: on, pass_ms_on, pass_ms_off, saves_ms_per_step: pass_ms_on - pass_ms_off });
     }
-    let bytes = traffic::bytes_per_particle_step(&scene, name, &plan);
+    let bytes = traffic::bytes_per_particle_step(&scene, name, &plan, fused);
     let copy = bandwidth.of(name)?;
     let pss = n * steps as f64 / wall;
     let row = Row {
@@ -328,6 +332,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         host_submit_us_per_step,
         dispatches_per_step: dispatches.map(|d| d.0),
         indirect_dispatches_per_step: dispatches.map(|d| d.1),
+        fuses_deformation_and_stress: fused,
         dispatch_us: dispatch_cost.map(|c| c.dependent_us),
         empty_indirect_dispatch_us: dispatch_cost.map(|c| c.empty_indirect_us),
         observe_ms,

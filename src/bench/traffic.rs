@@ -33,6 +33,10 @@ const PASSES: [(&str, f64, f64, bool); 5] = [
 /// read once more.
 const GPU_INTEGRATE: f64 = 16.0 + 4.0 + 16.0;
 
+/// What the gpu engine's step does not move where it fuses the deformation and stress passes
+/// (`deformation_stress.wgsl`): `fdot` written and read back, `hdef` and the kernel rows read again.
+const GPU_FUSED_SAVES: f64 = 48.0 + 48.0 + 48.0 + 64.0;
+
 /// Bytes streamed per pair visit besides the neighbour index (`NeighbourList::bytes_per_pair` on the gpu
 /// engine; [`CPU_INDEX`] on the cpu engine): the active bit.
 const ACTIVE_BIT: f64 = 0.125;
@@ -42,14 +46,16 @@ const CPU_INDEX: f64 = 2.0;
 /// The cpu engine's cached kernel value and gradient per pair (f64).
 const CPU_PAIR_CACHE: f64 = 32.0;
 
-/// Estimated bytes moved per particle-step by `engine` (`cpu` or `gpu`) on `scene` with `plan`'s passes.
-pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan) -> f64 {
+/// Estimated bytes moved per particle-step by `engine` (`cpu` or `gpu`) on `scene` with `plan`'s passes,
+/// the deformation and stress passes `fused` in one (`Engine::fuses_deformation_and_stress`).
+pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan, fused: bool) -> f64 {
     let runs = |p: &str| plan.run.iter().any(|r| r == p);
     let pairs_per_particle = scene.pairs.len() as f64 / scene.len().max(1) as f64;
     let cached = scene.pairs.len() * CPU_PAIR_CACHE as usize <= crate::engine::cpu::PAIR_CACHE_BYTES;
     let index = if engine == "cpu" { CPU_INDEX } else { crate::engine::gpu::NeighbourList::of(&scene.pairs).bytes_per_pair(&scene.pairs) };
     let per_pair = if engine == "cpu" && cached { index + ACTIVE_BIT + CPU_PAIR_CACHE } else { index + ACTIVE_BIT };
-    PASSES
+    let fused_saves = if engine == "gpu" && fused { GPU_FUSED_SAVES } else { 0.0 };
+    let passes: f64 = PASSES
         .iter()
         .filter(|(p, ..)| runs(p))
         .map(|&(p, gpu, cpu, loops)| {
@@ -59,5 +65,6 @@ pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan) -> 
             let integrate = if engine == "gpu" && p == "force" && runs("viscosity") { GPU_INTEGRATE } else { 0.0 };
             particle + integrate + if loops { pairs_per_particle * per_pair } else { 0.0 }
         })
-        .sum()
+        .sum();
+    passes - fused_saves
 }

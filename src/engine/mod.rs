@@ -212,9 +212,10 @@ pub trait Engine {
     fn check_every(&self) -> u64 {
         1
     }
-    /// The device time of each pass of a step, mean over `steps` steps that this advances the state by [ms]
-    /// (gpu engine where the adapter has timestamp queries; `None` otherwise).
-    fn pass_device_ms(&mut self, _steps: u64) -> Option<Vec<(Pass, f64)>> {
+    /// The device time of each pass of a step by name, mean over `steps` steps that this advances the state
+    /// by [ms] (gpu engine where the adapter has timestamp queries, with `deformation+stress` where a step
+    /// records the two as one dispatch; `None` otherwise).
+    fn pass_device_ms(&mut self, _steps: u64) -> Option<Vec<(String, f64)>> {
         None
     }
     /// The host time spent recording the commands of the steps advanced since the last call, per step [s]
@@ -282,5 +283,11 @@ pub trait Engine {
     /// nothing is dispatched.
     fn dispatches_per_step(&self) -> Option<(u32, u32)> {
         None
+    }
+    /// Whether a step forms `F`, `Fdot` and the stress update in one pass over the particles, `Fdot` never
+    /// stored (the gpu engine where the adapter binds `deformation_stress.wgsl`); the passes are still
+    /// `Deformation` and `Stress` alone (`run_pass`).
+    fn fuses_deformation_and_stress(&self) -> bool {
+        false
     }
 }

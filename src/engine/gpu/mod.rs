@@ -31,7 +31,7 @@ pub use neighbours::NeighbourList;
 use device::Gpu;
 use fracture::FracturePass;
 use layout::Params;
-use passes::{DeformationPass, ForcePass, KernelPass, LoadingPass, PositionPass, StressPass};
+use passes::{DeformationPass, DeformationStressPass, ForcePass, KernelPass, LoadingPass, PositionPass, StressPass};
 
 /// The environment variable that sets the threads per particle of the gpu engine's pair loops
 /// (deformation, force, position; the shaders' `TPP`): a power of two up to the workgroup's 64, default 1
@@ -72,6 +72,9 @@ pub struct GpuEngine {
     loading: Option<LoadingPass>,
     deformation: DeformationPass,
     stress: StressPass,
+    /// The two passes above in one dispatch, which a step records in their place, where the adapter binds
+    /// its storage buffers (`DeformationStressPass::fits`); `None` elsewhere, or after `split_steps`.
+    deformation_stress: Option<DeformationStressPass>,
     force: ForcePass,
     position: PositionPass,
     /// Built where a particle may fail (damage on, or a load with failed particles); until then nothing can
@@ -137,11 +140,13 @@ impl GpuEngine {
         let buffers = Buffers::new(&gpu, &scene, &params, neighbours, threads_per_particle)?;
         memtrace("gpu engine: buffers, static uploads");
         let d = &gpu.device;
+        let fused = DeformationStressPass::fits(&gpu.limits);
         let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),
             loading: scene.loading.as_ref().map(|_| LoadingPass::new(d, &buffers, params.n_bodies, params.body_groups)),
             deformation: DeformationPass::new(d, &buffers),
             stress: StressPass::new(d, &buffers),
+            deformation_stress: fused.then(|| DeformationStressPass::new(d, &buffers)),
             force: ForcePass::new(d, &buffers),
             position: PositionPass::new(d, &buffers),
             fracture: None,
@@ -208,7 +213,24 @@ impl GpuEngine {
         self.gpu.queue.write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&self.params));
     }
 
-    /// Records the dispatches of `pass` into `cp`.
+    /// Records the deformation and stress passes of each step as their own two dispatches from now on, as on
+    /// an adapter that cannot bind the pass that fuses them (tests compare the two).
+    pub fn split_steps(&mut self) {
+        self.deformation_stress = None;
+        self.prepared.clear();
+    }
+
+    /// Records `pass` into `cp` as a step records it: where the fused pass is there, the deformation pass as
+    /// that pass, and the stress pass (which it holds) as nothing.
+    fn record_in_step(&self, cp: &mut wgpu::ComputePass<'_>, pass: Pass) {
+        match (pass, &self.deformation_stress) {
+            (Pass::Deformation, Some(fused)) => fused.record(cp, self.n()),
+            (Pass::Stress, Some(_)) => {}
+            _ => self.record(cp, pass),
+        }
+    }
+
+    /// Records the dispatches of `pass` into `cp`, the pass alone.
     fn record(&self, cp: &mut wgpu::ComputePass<'_>, pass: Pass) {
         let n = self.n();
         match pass {
@@ -235,8 +257,9 @@ impl GpuEngine {
     fn step_dispatches(&self) -> (u32, u32) {
         let loading = if self.loading.is_some() { LoadingPass::DISPATCHES } else { 0 };
         let fracture = if self.fracture.is_some() { FracturePass::DISPATCHES } else { (0, 0) };
-        // deformation, stress, force (1 or 2), position
-        (loading + 2 + self.force.dispatches() + 1 + fracture.0, fracture.1)
+        // deformation and stress (1 dispatch fused, else 2), force (1 or 2), position
+        let deformation_stress = if self.deformation_stress.is_some() { 1 } else { 2 };
+        (loading + deformation_stress + self.force.dispatches() + 1 + fracture.0, fracture.1)
     }
 
     /// The commands of `steps` whole steps, in one compute pass; the host time it took goes to `recording`.
@@ -247,7 +270,7 @@ impl GpuEngine {
             let mut cp = compute_pass(&mut enc);
             for _ in 0..steps {
                 for pass in super::STEP_PASSES {
-                    self.record(&mut cp, pass);
+                    self.record_in_step(&mut cp, pass);
                 }
             }
         }
@@ -307,6 +330,9 @@ impl Engine for GpuEngine {
             // one writes F_off): store it, and rebuild the passes that bind it.
             self.buffers.store_f_off(&self.gpu, self.scene.len());
             self.deformation = DeformationPass::new(&self.gpu.device, &self.buffers);
+            if self.deformation_stress.is_some() {
+                self.deformation_stress = Some(DeformationStressPass::new(&self.gpu.device, &self.buffers));
+            }
             if self.fracture.take().is_some() {
                 if let Err(e) = self.ensure_fracture() {
                     panic!("gpu engine: {e}");
@@ -387,7 +413,7 @@ impl Engine for GpuEngine {
         STEPS_PER_SUBMIT
     }
 
-    fn pass_device_ms(&mut self, steps: u64) -> Option<Vec<(Pass, f64)>> {
+    fn pass_device_ms(&mut self, steps: u64) -> Option<Vec<(String, f64)>> {
         self.timed_steps(steps)
     }
 
@@ -401,6 +427,10 @@ impl Engine for GpuEngine {
 
     fn dispatches_per_step(&self) -> Option<(u32, u32)> {
         Some(self.step_dispatches())
+    }
+
+    fn fuses_deformation_and_stress(&self) -> bool {
+        self.deformation_stress.is_some()
     }
 
     fn device_bytes(&self) -> Option<u64> {

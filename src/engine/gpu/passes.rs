@@ -9,8 +9,9 @@ use super::shaders;
 
 /// Threads per workgroup of every pass (`@workgroup_size(64)` in the shaders).
 pub const WORKGROUP: u32 = 64;
-/// Storage buffers of the widest passes (force, stress); checked against the adapter's limit before any
-/// pipeline, and every pass is checked against it when it is built.
+/// Storage buffers of the widest passes that every adapter runs (force, stress); checked against the
+/// adapter's limit before any pipeline, and every pass but [`DeformationStressPass`] (built only where the
+/// adapter binds its [`DeformationStressPass::STORAGE_BUFFERS`]) is checked against it when it is built.
 pub const MAX_STORAGE_BUFFERS: u32 = 13;
 
 #[derive(Clone, Copy)]
@@ -34,7 +35,8 @@ impl Program {
         let entries = shaders::PASSES.iter().find(|p| p.0 == file).expect("known shader").2;
         let constants = shaders::overrides(file, &b.overrides());
         let storage = bindings.iter().filter(|b| !matches!(b.0, Uniform)).count() as u32;
-        assert!(storage <= MAX_STORAGE_BUFFERS, "{file} binds {storage} storage buffers; raise MAX_STORAGE_BUFFERS");
+        let most = if file == DeformationStressPass::FILE { DeformationStressPass::STORAGE_BUFFERS } else { MAX_STORAGE_BUFFERS };
+        assert!(storage <= most, "{file} binds {storage} storage buffers; raise its limit ({most})");
         let layout_entries: Vec<wgpu::BindGroupLayoutEntry> = bindings
             .iter()
             .enumerate()
@@ -236,6 +238,57 @@ impl StressPass {
     /// Only `Q`, `q` of the current stress (entry `form_q`), after a load.
     pub fn record_form_q(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
         self.0.dispatch(cp, 1, n);
+    }
+}
+
+/// The deformation and stress passes of a step in one dispatch (issue 9): `deformation_stress.wgsl`,
+/// `Buffers::threads_per_particle` threads a particle. `Fdot` stays in the thread that forms it, so a step
+/// neither writes nor reads it back (nor reads `H` and the kernel rows again), and has a dispatch less.
+/// Built only where the adapter binds [`Self::STORAGE_BUFFERS`] storage buffers a stage (Vulkan adapters
+/// bind 32 or more; wgpu's GL backend 16): elsewhere a step records the two passes, which also run alone
+/// (`Engine::run_pass`).
+pub struct DeformationStressPass(Program, u32);
+
+impl DeformationStressPass {
+    pub const FILE: &'static str = "deformation_stress.wgsl";
+    pub const STORAGE_BUFFERS: u32 = 18;
+
+    /// Whether an adapter with `limits` binds the pass.
+    pub fn fits(limits: &wgpu::Limits) -> bool {
+        limits.max_storage_buffers_per_shader_stage >= Self::STORAGE_BUFFERS
+    }
+
+    pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        DeformationStressPass(Program::new(
+            device,
+            b,
+            Self::FILE,
+            &[
+                (Uniform, &b.params),
+                (Read, &b.pos0),
+                (Read, &b.disp),
+                (Read, &b.vel),
+                (Read, &b.kern),
+                (ReadWrite, &b.flags),
+                (Read, &b.offsets),
+                (Read, &b.nbr),
+                (Read, &b.active),
+                (Read, &b.materials),
+                (ReadWrite, &b.hdef),
+                (Read, &b.f_off),
+                (ReadWrite, &b.stress),
+                (ReadWrite, &b.scal),
+                (ReadWrite, &b.scal2),
+                (ReadWrite, &b.qmat),
+                (ReadWrite, &b.fail_list),
+                (ReadWrite, &b.fail_args),
+                (ReadWrite, &b.counters),
+            ],
+        ), b.threads_per_particle)
+    }
+
+    pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
+        self.0.dispatch(cp, 0, n * self.1);
     }
 }
 

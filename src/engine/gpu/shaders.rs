@@ -7,21 +7,27 @@ use super::NeighbourList;
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// The passes that loop over pairs: they take `neighbours.wgsl` and its override constant [`NBR_LAYOUT`].
-const PAIR_LOOPS: [&str; 6] = ["kernel.wgsl", "deformation.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"];
+const PAIR_LOOPS: [&str; 7] = ["kernel.wgsl", "deformation.wgsl", "deformation_stress.wgsl", "force.wgsl", "position.wgsl", "fracture.wgsl", "renormalise.wgsl"];
 
 /// Fragments appended to some passes: source, the pass files that take it.
-const FRAGMENTS: [(&str, &[&str]); 3] = [
+const FRAGMENTS: [(&str, &[&str]); 5] = [
     (include_str!("../../../shaders/kernel_of.wgsl"), &["kernel.wgsl", "renormalise.wgsl"]),
+    (include_str!("../../../shaders/deformation_sums.wgsl"), &DEFORMATION),
+    (include_str!("../../../shaders/material_point.wgsl"), &["stress.wgsl", "deformation_stress.wgsl"]),
     (include_str!("../../../shaders/neighbours.wgsl"), &PAIR_LOOPS),
     (include_str!("../../../shaders/em.wgsl"), &["loading.wgsl"]),
 ];
 
+/// The passes that form `F` and `Fdot` (`deformation_sums.wgsl`, with its override constant [`HAS_F_OFF`]).
+const DEFORMATION: [&str; 2] = ["deformation.wgsl", "deformation_stress.wgsl"];
+
 /// Each pass shader: file name, body, entry points.
-pub const PASSES: [(&str, &str, &[&str]); 9] = [
+pub const PASSES: [(&str, &str, &[&str]); 10] = [
     ("kernel.wgsl", include_str!("../../../shaders/kernel.wgsl"), &["main"]),
     ("loading.wgsl", include_str!("../../../shaders/loading.wgsl"), &["reduce", "circuit", "heat"]),
     ("deformation.wgsl", include_str!("../../../shaders/deformation.wgsl"), &["main"]),
     ("stress.wgsl", include_str!("../../../shaders/stress.wgsl"), &["main", "form_q"]),
+    ("deformation_stress.wgsl", include_str!("../../../shaders/deformation_stress.wgsl"), &["main"]),
     ("force.wgsl", include_str!("../../../shaders/force.wgsl"), &["main", "integrate"]),
     ("position.wgsl", include_str!("../../../shaders/position.wgsl"), &["main"]),
     ("fracture.wgsl", include_str!("../../../shaders/fracture.wgsl"), &["decide", "apply"]),
@@ -32,7 +38,7 @@ pub const PASSES: [(&str, &str, &[&str]); 9] = [
 /// The override constant of `neighbours.wgsl`: the layout of `nbr` (gpu::neighbours::NeighbourList).
 pub const NBR_LAYOUT: &str = "NBR_LAYOUT";
 
-/// The override constant of `deformation.wgsl`: whether `f_off` holds `F_off` for every particle
+/// The override constant of `deformation_sums.wgsl`: whether `f_off` holds `F_off` for every particle
 /// (gpu::buffers::Buffers::f_off_full), else it is a placeholder and `F_off` is zero.
 pub const HAS_F_OFF: &str = "HAS_F_OFF";
 
@@ -48,12 +54,12 @@ pub const SHARED_ELASTICITY: &str = "SHARED_ELASTICITY";
 /// (gpu::buffers::Buffers::uniform_mass).
 pub const UNIFORM_MASS: &str = "UNIFORM_MASS";
 
-/// The override constant of the pair loops `deformation.wgsl`, `force.wgsl` and `position.wgsl`: threads per
-/// particle (gpu::buffers::Buffers::threads_per_particle).
+/// The override constant of the pair loops `deformation.wgsl`, `deformation_stress.wgsl`, `force.wgsl` and
+/// `position.wgsl`: threads per particle (gpu::buffers::Buffers::threads_per_particle).
 pub const TPP: &str = "TPP";
 
 /// The pair loops that split a row between `TPP` threads.
-const SPLIT_ROWS: [&str; 3] = ["deformation.wgsl", "force.wgsl", "position.wgsl"];
+const SPLIT_ROWS: [&str; 4] = ["deformation.wgsl", "deformation_stress.wgsl", "force.wgsl", "position.wgsl"];
 
 /// What the override constants are set from (gpu::buffers::Buffers::overrides).
 pub struct Overrides {
@@ -78,7 +84,7 @@ pub fn overrides(file: &str, b: &Overrides) -> Vec<(&'static str, f64)> {
     if PAIR_LOOPS.contains(&file) {
         out.push((NBR_LAYOUT, b.neighbours.code() as f64));
     }
-    if file == "deformation.wgsl" {
+    if DEFORMATION.contains(&file) {
         out.push((HAS_F_OFF, flag(b.f_off_full)));
     }
     if file == "force.wgsl" {

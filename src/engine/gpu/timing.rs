@@ -12,14 +12,17 @@ pub const MAX_TIMED_STEPS: u64 = 64;
 
 impl GpuEngine {
     /// Advances `steps` steps (at most [`MAX_TIMED_STEPS`]) with a timestamp around every pass; the mean
-    /// device time of each pass per step [ms]. `None` without timestamp queries.
-    pub(super) fn timed_steps(&mut self, steps: u64) -> Option<Vec<(Pass, f64)>> {
+    /// device time of each pass per step [ms], by name (`deformation+stress` where a step fuses the two).
+    /// `None` without timestamp queries.
+    pub(super) fn timed_steps(&mut self, steps: u64) -> Option<Vec<(String, f64)>> {
         if !self.gpu.timestamps || steps == 0 {
             return None;
         }
         self.work += 1;
         let steps = steps.min(MAX_TIMED_STEPS) as u32;
-        let per = STEP_PASSES.len() as u32;
+        let fused = self.deformation_stress.is_some();
+        let passes: Vec<Pass> = STEP_PASSES.into_iter().filter(|&p| !(fused && p == Pass::Stress)).collect();
+        let per = passes.len() as u32;
         let count = 2 * per * steps;
         let device = &self.gpu.device;
         let queries = device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("pass times"), ty: wgpu::QueryType::Timestamp, count });
@@ -32,10 +35,10 @@ impl GpuEngine {
         });
         let mut enc = self.encoder();
         for s in 0..steps {
-            for (k, &pass) in STEP_PASSES.iter().enumerate() {
+            for (k, &pass) in passes.iter().enumerate() {
                 let q = 2 * (s * per + k as u32);
                 enc.write_timestamp(&queries, q);
-                self.record(&mut super::compute_pass(&mut enc), pass);
+                self.record_in_step(&mut super::compute_pass(&mut enc), pass);
                 enc.write_timestamp(&queries, q + 1);
             }
         }
@@ -47,7 +50,7 @@ impl GpuEngine {
         self.step += u64::from(steps);
         self.time += f64::from(steps) * self.dt;
         let ns_per_tick = f64::from(self.gpu.queue.get_timestamp_period());
-        let times = STEP_PASSES
+        let times = passes
             .iter()
             .enumerate()
             .map(|(k, &pass)| {
@@ -57,7 +60,8 @@ impl GpuEngine {
                         ticks[q + 1].saturating_sub(ticks[q])
                     })
                     .sum();
-                (pass, total as f64 * ns_per_tick * 1e-6 / f64::from(steps))
+                let name = if fused && pass == Pass::Deformation { "deformation+stress".to_string() } else { format!("{pass:?}").to_lowercase() };
+                (name, total as f64 * ns_per_tick * 1e-6 / f64::from(steps))
             })
             .collect();
         Some(times)
