@@ -416,8 +416,14 @@ fn fused_deformation_and_stress_steps_are_the_split_steps() {
             return;
         }
         let mut split = gpu_engine_split(&scene, threads).expect("a second engine on the adapter");
+        let fused_bytes = split.device_bytes().unwrap();
         split.split_steps();
         assert!(!split.fuses_deformation_and_stress());
+        // Split steps store `Fdot`: room for it, 48 B a particle, that a fused engine leaves out.
+        let n = scene.len() as u64;
+        let split_bytes = split.device_bytes().unwrap();
+        println!("device memory: fused {fused_bytes} B, split {split_bytes} B ({n} particles)");
+        assert!(split_bytes >= fused_bytes + 48 * (n - 1), "fused {fused_bytes} B, split {split_bytes} B");
         assert_eq!(fused.dispatches_per_step().unwrap().0 + 1, split.dispatches_per_step().unwrap().0);
         let st = shared_state(&scene);
         fused.load(&st);

@@ -276,6 +276,8 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     });
     let (n, pairs) = (scene.len() as f64, scene.pairs.len() as f64);
     let reps = (steps / 4).max(1);
+    // The device memory of the steps (the passes timed alone below may add the gpu engine's `Fdot`).
+    let device_bytes = engine.device_bytes().unwrap_or(0);
     let pass_ms: Vec<PassTime> =
         [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
     let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(pass, ms)| PassTime { pass, ms }).collect());
@@ -283,7 +285,6 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     // With --from, the toggled engines below time their pass at this case's state (after the timed steps;
     // taken after the peak memory so as not to count in it).
     let at_case = if from > 0.0 { engine.snapshot() } else { State::default() };
-    let device_bytes = engine.device_bytes().unwrap_or(0);
     let plan = engine.passes(&scene);
     let name = engine.name();
     let adapter = engine.adapter();

@@ -70,7 +70,9 @@ pub struct State {
     pub acc: Vec<[f64; 3]>,
     /// Deformation gradient `F`.
     pub f: Vec<[f64; 9]>,
-    /// Its rate `Fdot` [1/s]. Empty in an observation (`Engine::observe`): the next deformation pass forms it.
+    /// Its rate `Fdot` [1/s]. Empty in an observation (`Engine::observe`), and in the gpu engine's snapshot
+    /// after steps that fused the deformation and stress passes (which keep it in registers): the next
+    /// deformation pass forms it.
     pub fdot: Vec<[f64; 9]>,
     /// The offset `F_off` in `F = I + H + F_off` (`numerics.renormalisation = "continuous"`, SPEC §12):
     /// the sum of the jumps `H_old - H_new` of the particle's renormalisations; zero otherwise. Empty where

@@ -20,7 +20,7 @@ const FLUSH: u64 = 8 << 20;
 
 /// Every buffer, named after what it holds. Per particle unless noted:
 /// `pos0` (X - origin, V) · `disp` (u, m) · `vel` (v, rho0/J: the density of `hdef`, copied there by the force pass for the position pass) · `acc` (a, 0) · `bcvel` (prescribed v, 0) ·
-/// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot ·
+/// `hdef` 3 rows of H = F - I, the first with the current density rho0/J in `.w` · `fdot` 3 rows of Fdot (or a placeholder, `fdot_full`) ·
 /// `f_off` 3 rows of `F_off` (State::f_offset; written by renormalise.wgsl, `numerics.renormalisation`) · `stress` (sxx, syy, szz, sxy), (syz, sxz, p, 0) ·
 /// `scal` (ep, D, T - Tr, e) · `scal2` (wp, epdot, wext, wbody) · `kern` rows (L_r, c_r) x3, (1/S, fallback, count, 0) ·
 /// `qmat` rows (Q_r, q_r) x3 · `flags` u32 (layout::FLAG_*: material, prescribed, failed, body index).
@@ -74,6 +74,11 @@ pub struct Buffers {
     /// continuous (`numerics.renormalisation = "continuous"`, the only writer), or a loaded state brings a
     /// non-zero one ([`Buffers::store_f_off`]). Else it is one placeholder row (17 MB less at 366k).
     pub f_off_full: bool,
+    /// Whether `fdot` holds every particle's `Fdot`: where a step records the deformation and stress passes
+    /// apart (the adapter cannot bind `DeformationStressPass`), or once one of them has run alone or a load
+    /// has brought an `Fdot` ([`Buffers::store_fdot`]). Else it is one placeholder row, which the fused pass
+    /// does not bind (17.6 MB less at 366k).
+    pub fdot_full: bool,
     /// Whether the Monaghan viscosity is on (the force shader's `VISCOUS`): it reads the neighbours' velocities
     /// of the step's start, so the velocity update waits for a second dispatch (`integrate`); without it the
     /// force pass's `main` updates the velocities itself.
@@ -182,6 +187,7 @@ impl Buffers {
         let d = &gpu.device;
         let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
         let f_off_full = scene.numerics.renormalisation == crate::scene::Renormalisation::Continuous;
+        let fdot_full = !super::passes::DeformationStressPass::fits(&gpu.limits);
         let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         let b = Buffers {
             params: d.create_buffer(&wgpu::BufferDescriptor {
@@ -197,7 +203,7 @@ impl Buffers {
             acc: vec4s("acc", 1),
             bcvel: vec4s("bcvel", 1),
             hdef: vec4s("hdef", MAT_ROWS as u64),
-            fdot: vec4s("fdot", MAT_ROWS as u64),
+            fdot: storage(d, "fdot", if fdot_full { n } else { 1 } * MAT_ROWS as u64 * VEC4),
             // As large as hdef (checked against the binding limit above).
             f_off: storage(d, "f_off", if f_off_full { n } else { 1 } * MAT_ROWS as u64 * VEC4),
             stress: vec4s("stress", STRESS_ROWS as u64),
@@ -224,6 +230,7 @@ impl Buffers {
             body_forces: with_usage(d, "body_forces", (MAX_BODIES * std::mem::size_of::<BodyForce>()) as u64, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::STORAGE),
             neighbours,
             f_off_full,
+            fdot_full,
             viscous: scene.numerics.viscosity_on(),
             shared_elasticity: mats.iter().all(|m| {
                 let elastic = |m: &GpuMaterial| [m.youngs, m.density, m.bulk, m.shear_modulus];
@@ -271,6 +278,15 @@ impl Buffers {
         up.bytes(&b.current_rows, 0, bytemuck::cast_slice(&rows));
         up.flush();
         Ok(b)
+    }
+
+    /// Makes `fdot` hold every particle's `Fdot` (zero until written) where it was the placeholder. The
+    /// passes that bind it must be built again.
+    pub fn store_fdot(&mut self, gpu: &Gpu, n: usize) {
+        if !self.fdot_full {
+            self.fdot = storage(&gpu.device, "fdot", (n * MAT_ROWS) as u64 * VEC4);
+            self.fdot_full = true;
+        }
     }
 
     /// Makes `f_off` hold every particle's `F_off` (zero until uploaded) where it was the placeholder. The

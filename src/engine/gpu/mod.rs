@@ -84,6 +84,10 @@ pub struct GpuEngine {
     /// a load brings a non-zero one. While it holds, host copies leave `State::f_offset` empty (a load reads
     /// that as zero), as the cpu engine does: 72 B a particle less in every copy (26 MB at 366k).
     f_off_zero: bool,
+    /// Whether the engine knows the current state's `Fdot`: in `fdot` where `Buffers::fdot_full`, else zero
+    /// (a new engine, or a load of none). True after a load, a deformation pass run alone and a split step;
+    /// false after a fused step, which keeps its `Fdot` in registers. A snapshot carries `Fdot` only then.
+    fdot_current: bool,
     step: u64,
     time: f64,
     dt: f64,
@@ -151,6 +155,7 @@ impl GpuEngine {
             position: PositionPass::new(d, &buffers),
             fracture: None,
             f_off_zero: true,
+            fdot_current: true,
             scene: scene.clone(),
             gpu,
             buffers,
@@ -186,6 +191,17 @@ impl GpuEngine {
         self.scene.len() as u32
     }
 
+    /// Gives `fdot` room for every particle's `Fdot` where it was the placeholder (the deformation and stress
+    /// passes alone need it), and builds the passes that bind it again.
+    fn ensure_fdot(&mut self) {
+        if !self.buffers.fdot_full {
+            self.prepared.clear();
+            self.buffers.store_fdot(&self.gpu, self.scene.len());
+            self.deformation = DeformationPass::new(&self.gpu.device, &self.buffers);
+            self.stress = StressPass::new(&self.gpu.device, &self.buffers);
+        }
+    }
+
     /// Builds the fracture pass (its cone table) unless it is there.
     fn ensure_fracture(&mut self) -> Result<(), String> {
         if self.fracture.is_none() {
@@ -218,6 +234,7 @@ impl GpuEngine {
     pub fn split_steps(&mut self) {
         self.deformation_stress = None;
         self.prepared.clear();
+        self.ensure_fdot();
     }
 
     /// Records `pass` into `cp` as a step records it: where the fused pass is there, the deformation pass as
@@ -339,6 +356,11 @@ impl Engine for GpuEngine {
                 }
             }
         }
+        if state.fdot.iter().flatten().any(|&x| x != 0.0) {
+            // Kept for a stress pass run alone next (a step forms its own).
+            self.ensure_fdot();
+        }
+        self.fdot_current = true;
         self.step = state.step;
         self.time = state.time;
         self.dt = state.dt;
@@ -371,12 +393,17 @@ impl Engine for GpuEngine {
 
     fn snapshot(&mut self) -> State {
         let f_off = self.f_off_may_be_set();
-        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, true, f_off)
+        let mut st = transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, true, self.fdot_current, f_off);
+        if self.fdot_current && !self.buffers.fdot_full {
+            // Known to be zero (`fdot_current`).
+            st.fdot = vec![[0.0; 9]; self.scene.len()];
+        }
+        st
     }
 
     fn observe(&mut self) -> State {
         let f_off = self.f_off_may_be_set();
-        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false, f_off)
+        transfer::download_state(&self.gpu, &self.buffers, &self.scene, self.step, self.time, self.dt, false, false, f_off)
     }
 
     fn observe_then_start(&mut self, steps: u64) -> Result<State, String> {
@@ -455,6 +482,9 @@ impl Engine for GpuEngine {
 
     fn start_advance(&mut self, steps: u64) -> Result<(), String> {
         self.work += 1;
+        if steps > 0 && self.deformation_stress.is_some() {
+            self.fdot_current = false;
+        }
         let mut done = 0;
         let mut previous: Option<wgpu::SubmissionIndex> = None;
         while done < steps {
@@ -493,8 +523,16 @@ impl Engine for GpuEngine {
         Ok(())
     }
 
+    /// Runs `pass` alone. The stress pass reads the `Fdot` of the last load or deformation pass run alone
+    /// (the fused step's stays in its registers); after steps, run the deformation pass first.
     fn run_pass(&mut self, pass: Pass) {
         self.work += 1;
+        if matches!(pass, Pass::Deformation | Pass::Stress) {
+            self.ensure_fdot();
+        }
+        if pass == Pass::Deformation {
+            self.fdot_current = true;
+        }
         let mut enc = self.encoder();
         self.record(&mut compute_pass(&mut enc), pass);
         self.gpu.queue.submit([enc.finish()]);

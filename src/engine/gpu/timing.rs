@@ -21,6 +21,9 @@ impl GpuEngine {
         self.work += 1;
         let steps = steps.min(MAX_TIMED_STEPS) as u32;
         let fused = self.deformation_stress.is_some();
+        if fused {
+            self.fdot_current = false;
+        }
         let passes: Vec<Pass> = STEP_PASSES.into_iter().filter(|&p| !(fused && p == Pass::Stress)).collect();
         let per = passes.len() as u32;
         let count = 2 * per * steps;

@@ -56,9 +56,12 @@ pub fn upload_state(gpu: &Gpu, b: &Buffers, scene: &Scene, st: &State) -> bool {
         }
         row
     });
-    // An observation has no Fdot (Engine::observe): the next deformation pass forms it.
-    let with_fdot = st.fdot.len() == n;
-    up.items(&b.fdot, MAT_ROWS * n, |e| if with_fdot { row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
+    // An observation has no Fdot (Engine::observe): the next deformation pass forms it. Where `fdot` is the
+    // placeholder, the engine has made sure that the state brings none (GpuEngine::load).
+    if b.fdot_full {
+        let with_fdot = st.fdot.len() == n;
+        up.items(&b.fdot, MAT_ROWS * n, |e| if with_fdot { row_minus(&st.fdot[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
+    }
     if b.f_off_full {
         let with_offset = st.f_offset.len() == n;
         up.items(&b.f_off, MAT_ROWS * n, |e| if with_offset { row_minus(&st.f_offset[e / MAT_ROWS], e % MAT_ROWS, 0.0) } else { V4::ZERO });
@@ -176,15 +179,17 @@ pub fn download_active(gpu: &Gpu, b: &Buffers, scene: &Scene) -> Vec<u32> {
     active
 }
 
-/// Reads the state back (`step`, `time`, `dt` are the engine's): the whole of it where `full`, else without
-/// `fdot` and `kernel`, left empty as `Engine::observe` allows; `F_off` only where `f_off` (else left empty,
-/// which a load reads as zero: the caller knows it is zero).
+/// Reads the state back (`step`, `time`, `dt` are the engine's): with `kernel` where `full`, else left empty
+/// as `Engine::observe` allows; with `fdot` only where `fdot` (else left empty, as the next deformation pass
+/// forms it; `fdot` needs `full`); `F_off` only where `f_off` (else left empty, which a load reads as zero:
+/// the caller knows it is zero).
 #[allow(clippy::too_many_arguments)]
-pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: bool) -> State {
+pub fn download_state(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, full: bool, fdot: bool, f_off: bool) -> State {
     let n = scene.len();
     let rb = Readback::new(gpu, (n * KERN_ROWS * 16).max(scene.pairs.len().div_ceil(32) * 4) as u64);
-    let mut st = skeleton(scene, step, time, dt, full, f_off);
-    for mut part in state_parts(b, scene, &mut st, full, f_off) {
+    let fdot = full && fdot && b.fdot_full;
+    let mut st = skeleton(scene, step, time, dt, full, fdot, f_off);
+    for mut part in state_parts(b, scene, &mut st, full, fdot, f_off) {
         rb.read(gpu, &mut part);
     }
     st
@@ -202,20 +207,21 @@ impl StagedState {
     /// Records and submits the copy; the host's state is allocated only by [`StagedState::read`] (the parts'
     /// sinks are not called here, so they may write into an empty state).
     pub fn copy(gpu: &Gpu, b: &Buffers, scene: &Scene, step: u64, time: f64, dt: f64, f_off: bool) -> StagedState {
-        let copy = Staged::copy(gpu, &state_parts(b, scene, &mut State::default(), false, f_off));
+        let copy = Staged::copy(gpu, &state_parts(b, scene, &mut State::default(), false, false, f_off));
         StagedState { at: (step, time, dt), f_off, copy }
     }
 
     pub fn read(self, gpu: &Gpu, b: &Buffers, scene: &Scene) -> State {
         let StagedState { at: (step, time, dt), f_off, copy } = self;
-        let mut st = skeleton(scene, step, time, dt, false, f_off);
-        copy.read(gpu, &mut state_parts(b, scene, &mut st, false, f_off));
+        let mut st = skeleton(scene, step, time, dt, false, false, f_off);
+        copy.read(gpu, &mut state_parts(b, scene, &mut st, false, false, f_off));
         st
     }
 }
 
-/// A state of `scene`'s size to read into (see [`download_state`] for `full` and `f_off`).
-fn skeleton(scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: bool) -> State {
+/// A state of `scene`'s size to read into (see [`download_state`] for `full`, `fdot` and `f_off`).
+#[allow(clippy::too_many_arguments)]
+fn skeleton(scene: &Scene, step: u64, time: f64, dt: f64, full: bool, fdot: bool, f_off: bool) -> State {
     let n = scene.len();
     State {
         step,
@@ -225,7 +231,7 @@ fn skeleton(scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: boo
         v: vec![[0.0; 3]; n],
         acc: vec![[0.0; 3]; n],
         f: vec![[0.0; 9]; n],
-        fdot: if full { vec![[0.0; 9]; n] } else { Vec::new() },
+        fdot: if fdot { vec![[0.0; 9]; n] } else { Vec::new() },
         f_offset: if f_off { vec![[0.0; 9]; n] } else { Vec::new() },
         s: vec![[0.0; 6]; n],
         p: vec![0.0; n],
@@ -250,8 +256,8 @@ fn skeleton(scene: &Scene, step: u64, time: f64, dt: f64, full: bool, f_off: boo
 }
 
 /// The buffers that make up the state, each with how its items go into `st` (a [`skeleton`] of the same
-/// `full` and `f_off`, where the sinks are called).
-fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bool, f_off: bool) -> Vec<Part<'a>> {
+/// `full`, `with_fdot` and `f_off`, where the sinks are called).
+fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bool, with_fdot: bool, f_off: bool) -> Vec<Part<'a>> {
     let n = scene.len();
     let xyz = |x: V4| [x[0] as f64, x[1] as f64, x[2] as f64];
     let State { u, v, acc, f, fdot, f_offset, s, p, ep, d, temp, e, wp, epdot, wext, wbody, wstab, failed, active, loading, kernel, .. } = st;
@@ -264,7 +270,7 @@ fn state_parts<'a>(b: &'a Buffers, scene: &'a Scene, st: &'a mut State, full: bo
         }),
         Part::new(&b.hdef, MAT_ROWS * n, move |el, x: V4| row_plus(&mut f[el / MAT_ROWS], el % MAT_ROWS, x, true)),
     ];
-    if full {
+    if with_fdot {
         parts.push(Part::new(&b.fdot, MAT_ROWS * n, move |el, x: V4| row_plus(&mut fdot[el / MAT_ROWS], el % MAT_ROWS, x, false)));
     }
     if f_off {
