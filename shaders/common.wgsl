@@ -76,6 +76,19 @@ const FLAG_BODY_SHIFT: u32 = 10u;
 /// Length of the force pass's uniform `body_forces` (layout::MAX_BODIES).
 const MAX_BODIES: u32 = 256u;
 
+/// What every particle of a body takes this step, written by loading.wgsl (host mirror:
+/// engine::gpu::layout::BodyForce): `load = (b_r, joule_dtemp, mean_er)` (loading::BodyLoad),
+/// `axis = (axis - origin, 0, 0)`.
+struct BodyForce {
+    load: vec4f,
+    axis: vec4f,
+}
+
+/// `body_forces` as the passes after the loading pass bind it: a uniform.
+struct BodyForces {
+    body: array<BodyForce, MAX_BODIES>,
+}
+
 const MODEL_DAMAGE: u32 = 1u;
 const MODEL_EXTRA_RATE: u32 = 2u;
 const MODEL_HEATING: u32 = 4u;

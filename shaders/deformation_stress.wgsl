@@ -22,10 +22,19 @@
 @group(0) @binding(16) var<storage, read_write> fail_list: array<atomic<u32>>;
 @group(0) @binding(17) var<storage, read_write> fail_args: array<atomic<u32>>;
 @group(0) @binding(18) var<storage, read_write> counters: array<atomic<u32>>;
+/// What the loading pass gave each body this step (common.wgsl's BodyForce): its Joule heating (`HEAT`).
+@group(0) @binding(19) var<uniform> body_forces: BodyForces;
+
+/// Set by the host (gpu::buffers::Buffers::loaded): the scene has currents, and this pass does the loading
+/// pass's Joule heating of each particle (loading.wgsl's `heat`, the same addition) before its material
+/// update, so that a step records one dispatch fewer.
+override HEAT: bool = false;
 
 /// The deformation pass then the stress pass of every particle (deformation.wgsl's `main`, then
-/// stress.wgsl's, without the store and load of `Fdot` between them): the same operations, so the same
-/// results. A failed particle keeps its `H` (its row is not summed) and takes the stress pass's zero stress.
+/// stress.wgsl's, without the store and load of `Fdot` between them), with the loading pass's heating
+/// (loading.wgsl's `heat`) first where `HEAT`: the same operations, so the same results. A failed particle
+/// keeps its `H` (its row is not summed), is heated as every particle of a loaded body, and takes the stress
+/// pass's zero stress.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_index) lid: u32) {
     let i = gid.x / TPP;
@@ -34,6 +43,12 @@ fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_ind
     let s = particle_sums(i, lane, lid, live);
     if (lane != 0u || i >= params.n) {
         return;
+    }
+    if (HEAT) {
+        let b = flags[i] >> FLAG_BODY_SHIFT;
+        if (b < params.n_bodies) {
+            scal[i].z += body_forces.body[b].load.y;
+        }
     }
     var d: Deformation;
     if (live) {

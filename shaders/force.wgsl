@@ -18,18 +18,7 @@
 @group(0) @binding(12) var<storage, read_write> acc: array<vec4f>;
 @group(0) @binding(13) var<storage, read_write> scal2: array<vec4f>;
 
-/// What the loading pass gave each body this step (loading.wgsl's BodyForce; host mirror
-/// engine::gpu::layout::BodyForce): `load = (b_r, joule_dtemp, mean_er)`, `axis = (axis - origin, 0, 0)`.
-struct BodyForce {
-    load: vec4f,
-    axis: vec4f,
-}
-
-struct BodyForces {
-    body: array<BodyForce, MAX_BODIES>,
-}
-
-/// Written by loading.wgsl as storage; a uniform here (the storage buffers of this pass are at the limit).
+/// What the loading pass gave each body this step (common.wgsl's BodyForce). Written by loading.wgsl as storage; a uniform here (the storage buffers of this pass are at the limit).
 @group(0) @binding(14) var<uniform> body_forces: BodyForces;
 
 /// Set by the host (gpu::buffers::Buffers::viscous): the Monaghan viscosity is on, and `integrate` updates

@@ -57,13 +57,6 @@ struct BodyState {
     _pad: vec2f,
 }
 
-/// What every particle of a body takes this step (host mirror: engine::gpu::layout::BodyForce):
-/// `load = (b_r, joule_dtemp, mean_er)` (loading::BodyLoad), `axis = (axis - origin, 0, 0)`.
-struct BodyForce {
-    load: vec4f,
-    axis: vec4f,
-}
-
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> materials: array<Material>;
 @group(0) @binding(2) var<storage, read> pos0: array<vec4f>;

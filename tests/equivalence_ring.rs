@@ -211,6 +211,49 @@ fn compare_passes(source: Source) {
     r.finish();
 }
 
+/// A ring step whose deformation and stress passes are one dispatch that also does the loading pass's Joule
+/// heating (`deformation_stress.wgsl` with `HEAT`, where the adapter binds its 18 storage buffers) is the
+/// step with the loading pass's three dispatches and the two passes apart: 100 steps mid-pulse (the state of
+/// `mid_pulse`, temperatures spread by 40 K), with the same f32 operations, so the states and the circuit's
+/// state agree to f32 rounding (the shader compiler may contract multiply-adds differently in the bigger
+/// shader; measured on lavapipe, 2026-12-21: the same bit for bit. The tolerance 1e-5 is ~100 f32
+/// roundings, while steps not heated in the fused pass move the rise of T by its whole size, 1.0, and the
+/// stress by 3.8e-2, tried).
+#[test]
+fn fused_heating_steps_are_the_split_steps() {
+    const TOL_FUSED: f64 = 1e-5;
+    let scene = ring_scene(Source::Circuit);
+    let Some(mut fused) = gpu_engine(&scene) else { return };
+    if !fused.fuses_deformation_and_stress() {
+        println!("skipped: the adapter binds fewer than 18 storage buffers a stage, so steps are split anyway");
+        return;
+    }
+    let mut split = gpu_engine(&scene).expect("a second engine on the adapter");
+    split.split_steps();
+    // Loading 3 dispatches (reduction, circuit, heating) and deformation, stress apart, against 2 and 1.
+    assert_eq!(fused.dispatches_per_step().unwrap().0 + 2, split.dispatches_per_step().unwrap().0);
+    let st = mid_pulse(&scene, 100);
+    fused.load(&st);
+    split.load(&st);
+    fused.advance(100).unwrap();
+    split.advance(100).unwrap();
+    let (f, s) = (fused.snapshot(), split.snapshot());
+    let mut r = Report::new();
+    r.check("fused: u", rel_diff(&f.u, &s.u), TOL_FUSED);
+    r.check("fused: v", rel_diff(&f.v, &s.v), TOL_FUSED);
+    r.check("fused: H", rel_diff(&h_of(&f.f), &h_of(&s.f)), TOL_FUSED);
+    r.check("fused: s", rel_diff(&f.s, &s.s), TOL_FUSED);
+    r.check("fused: p", rel_diff(&scalar(&f.p), &scalar(&s.p)), TOL_FUSED);
+    r.check("fused: ep", rel_diff(&scalar(&f.ep), &scalar(&s.ep)), TOL_FUSED);
+    r.check("fused: change of T", rel_diff(&change1(&f.temp, &st.temp), &change1(&s.temp, &st.temp)), TOL_FUSED);
+    r.check("fused: change of e", rel_diff(&change1(&f.e, &st.e), &change1(&s.e, &st.e)), TOL_FUSED);
+    r.check("fused: wbody", rel_diff(&scalar(&f.wbody), &scalar(&s.wbody)), TOL_FUSED);
+    let rise = s.temp[0] - st.temp[0];
+    assert!(rise > 0.0, "the steps should heat the ring: {rise}");
+    compare_loading(&mut r, "fused: loading", &f.loading[0], &s.loading[0], TOL_FUSED);
+    r.finish();
+}
+
 /// The gpu state right after a load (to check what the loading pass leaves alone).
 fn gpu_only_load(gpu: &mut GpuEngine, st: &State) -> State {
     gpu.load(st);

@@ -36,6 +36,9 @@ const GPU_INTEGRATE: f64 = 16.0 + 4.0 + 16.0;
 /// What the gpu engine's step does not move where it fuses the deformation and stress passes
 /// (`deformation_stress.wgsl`): `fdot` written and read back, `hdef` and the kernel rows read again.
 const GPU_FUSED_SAVES: f64 = 48.0 + 48.0 + 48.0 + 64.0;
+/// And in a scene with currents, where the fused pass does the loading pass's heating: `scal` read and
+/// written, `flags` read, once less.
+const GPU_FUSED_HEAT_SAVES: f64 = 32.0 + 4.0;
 
 /// Bytes streamed per pair visit besides the neighbour index (`NeighbourList::bytes_per_pair` on the gpu
 /// engine; [`CPU_INDEX`] on the cpu engine): the active bit.
@@ -54,7 +57,7 @@ pub fn bytes_per_particle_step(scene: &Scene, engine: &str, plan: &PassPlan, fus
     let cached = scene.pairs.len() * CPU_PAIR_CACHE as usize <= crate::engine::cpu::PAIR_CACHE_BYTES;
     let index = if engine == "cpu" { CPU_INDEX } else { crate::engine::gpu::NeighbourList::of(&scene.pairs).bytes_per_pair(&scene.pairs) };
     let per_pair = if engine == "cpu" && cached { index + ACTIVE_BIT + CPU_PAIR_CACHE } else { index + ACTIVE_BIT };
-    let fused_saves = if engine == "gpu" && fused { GPU_FUSED_SAVES } else { 0.0 };
+    let fused_saves = if engine == "gpu" && fused { GPU_FUSED_SAVES + if runs("loading") { GPU_FUSED_HEAT_SAVES } else { 0.0 } } else { 0.0 };
     let passes: f64 = PASSES
         .iter()
         .filter(|(p, ..)| runs(p))

@@ -79,6 +79,8 @@ pub struct Buffers {
     /// has brought an `Fdot` ([`Buffers::store_fdot`]). Else it is one placeholder row, which the fused pass
     /// does not bind (17.6 MB less at 366k).
     pub fdot_full: bool,
+    /// Whether the scene has currents (the loading pass; `deformation_stress.wgsl`'s `HEAT`).
+    pub loaded: bool,
     /// Whether the Monaghan viscosity is on (the force shader's `VISCOUS`): it reads the neighbours' velocities
     /// of the step's start, so the velocity update waits for a second dispatch (`integrate`); without it the
     /// force pass's `main` updates the velocities itself.
@@ -120,6 +122,7 @@ impl Buffers {
             neighbours: self.neighbours,
             f_off_full: self.f_off_full,
             viscous: self.viscous,
+            loaded: self.loaded,
             shared_elasticity: self.shared_elasticity,
             uniform_mass: self.uniform_mass,
             threads_per_particle: self.threads_per_particle,
@@ -231,6 +234,7 @@ impl Buffers {
             neighbours,
             f_off_full,
             fdot_full,
+            loaded: scene.loading.is_some(),
             viscous: scene.numerics.viscosity_on(),
             shared_elasticity: mats.iter().all(|m| {
                 let elastic = |m: &GpuMaterial| [m.youngs, m.density, m.bulk, m.shear_modulus];

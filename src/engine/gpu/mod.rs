@@ -237,10 +237,16 @@ impl GpuEngine {
         self.ensure_fdot();
     }
 
-    /// Records `pass` into `cp` as a step records it: where the fused pass is there, the deformation pass as
-    /// that pass, and the stress pass (which it holds) as nothing.
+    /// Records `pass` into `cp` as a step records it: where the fused pass is there, the loading pass without
+    /// its heating, the deformation pass as the fused pass (which heats), and the stress pass (which it
+    /// holds) as nothing.
     fn record_in_step(&self, cp: &mut wgpu::ComputePass<'_>, pass: Pass) {
         match (pass, &self.deformation_stress) {
+            (Pass::Loading, Some(_)) => {
+                if let Some(l) = &self.loading {
+                    l.record_in_step(cp);
+                }
+            }
             (Pass::Deformation, Some(fused)) => fused.record(cp, self.n()),
             (Pass::Stress, Some(_)) => {}
             _ => self.record(cp, pass),
@@ -272,10 +278,12 @@ impl GpuEngine {
     /// The dispatches that `record` puts into a step (all [`super::STEP_PASSES`]), and how many of them are
     /// indirect (the fracture pass's, sized on the device).
     fn step_dispatches(&self) -> (u32, u32) {
-        let loading = if self.loading.is_some() { LoadingPass::DISPATCHES } else { 0 };
+        let fused = self.deformation_stress.is_some();
+        // the loading pass's heating goes into the fused pass
+        let loading = if self.loading.is_some() { LoadingPass::DISPATCHES - u32::from(fused) } else { 0 };
         let fracture = if self.fracture.is_some() { FracturePass::DISPATCHES } else { (0, 0) };
         // deformation and stress (1 dispatch fused, else 2), force (1 or 2), position
-        let deformation_stress = if self.deformation_stress.is_some() { 1 } else { 2 };
+        let deformation_stress = if fused { 1 } else { 2 };
         (loading + deformation_stress + self.force.dispatches() + 1 + fracture.0, fracture.1)
     }
 

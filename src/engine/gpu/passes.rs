@@ -162,12 +162,19 @@ impl LoadingPass {
     }
 
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
-        self.program.dispatch_groups(cp, 0, self.body_groups, self.n_bodies);
-        self.program.dispatch_groups(cp, 1, self.n_bodies, 1);
+        self.record_in_step(cp);
         self.program.dispatch(cp, 2, n);
     }
 
-    /// The dispatches `record` makes (a scene with currents has a body and a particle).
+    /// The reduction and the circuit step without the heating, which the fused deformation and stress pass
+    /// does in a step where there is that pass ([`DeformationStressPass`]).
+    pub fn record_in_step(&self, cp: &mut wgpu::ComputePass<'_>) {
+        self.program.dispatch_groups(cp, 0, self.body_groups, self.n_bodies);
+        self.program.dispatch_groups(cp, 1, self.n_bodies, 1);
+    }
+
+    /// The dispatches `record` makes (a scene with currents has a body and a particle); `record_in_step`
+    /// makes one less.
     pub const DISPATCHES: u32 = 3;
 }
 
@@ -243,7 +250,9 @@ impl StressPass {
 
 /// The deformation and stress passes of a step in one dispatch (issue 9): `deformation_stress.wgsl`,
 /// `Buffers::threads_per_particle` threads a particle. `Fdot` stays in the thread that forms it, so a step
-/// neither writes nor reads it back (nor reads `H` and the kernel rows again), and has a dispatch less.
+/// neither writes nor reads it back (nor reads `H` and the kernel rows again), and has a dispatch less; in
+/// a scene with currents it also does the loading pass's Joule heating ([`LoadingPass::record_in_step`]),
+/// one more dispatch less.
 /// Built only where the adapter binds [`Self::STORAGE_BUFFERS`] storage buffers a stage (Vulkan adapters
 /// bind 32 or more; wgpu's GL backend 16): elsewhere a step records the two passes, which also run alone
 /// (`Engine::run_pass`).
@@ -283,6 +292,7 @@ impl DeformationStressPass {
                 (ReadWrite, &b.fail_list),
                 (ReadWrite, &b.fail_args),
                 (ReadWrite, &b.counters),
+                (Uniform, &b.body_forces),
             ],
         ), b.threads_per_particle)
     }

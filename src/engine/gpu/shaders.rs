@@ -42,6 +42,10 @@ pub const NBR_LAYOUT: &str = "NBR_LAYOUT";
 /// (gpu::buffers::Buffers::f_off_full), else it is a placeholder and `F_off` is zero.
 pub const HAS_F_OFF: &str = "HAS_F_OFF";
 
+/// The override constant of `deformation_stress.wgsl`: whether the scene has currents, so that the pass
+/// does the loading pass's Joule heating (gpu::buffers::Buffers::loaded).
+pub const HEAT: &str = "HEAT";
+
 /// The override constant of `force.wgsl`: whether the viscosity is on (gpu::buffers::Buffers::viscous), and
 /// so whether `integrate` updates the velocities after `main` (else `main` does).
 pub const VISCOUS: &str = "VISCOUS";
@@ -69,6 +73,8 @@ pub struct Overrides {
     pub f_off_full: bool,
     /// Whether the viscosity is on.
     pub viscous: bool,
+    /// Whether the scene has currents (the loading pass).
+    pub loaded: bool,
     /// Whether every material has the same elastic constants and density.
     pub shared_elasticity: bool,
     /// Whether every particle has the same mass.
@@ -86,6 +92,9 @@ pub fn overrides(file: &str, b: &Overrides) -> Vec<(&'static str, f64)> {
     }
     if DEFORMATION.contains(&file) {
         out.push((HAS_F_OFF, flag(b.f_off_full)));
+    }
+    if file == "deformation_stress.wgsl" {
+        out.push((HEAT, flag(b.loaded)));
     }
     if file == "force.wgsl" {
         out.push((VISCOUS, flag(b.viscous)));
@@ -154,11 +163,11 @@ mod tests {
     fn the_pair_loops_are_the_passes_that_bind_nbr() {
         for (file, body, _) in PASSES {
             assert_eq!(body.contains("> nbr: array<u32>"), PAIR_LOOPS.contains(&file), "{file}");
-            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, shared_elasticity: true, uniform_mass: true, threads_per_particle: 2 };
+            let all = Overrides { neighbours: NeighbourList::Packed, f_off_full: true, viscous: true, loaded: true, shared_elasticity: true, uniform_mass: true, threads_per_particle: 2 };
             let given = overrides(file, &all);
             assert_eq!(source(file).contains(&format!("override {NBR_LAYOUT}")), given.iter().any(|c| c.0 == NBR_LAYOUT), "{file}");
             assert_eq!(source(file).contains(&format!("override {HAS_F_OFF}")), given.iter().any(|c| c.0 == HAS_F_OFF), "{file}");
-            for name in [VISCOUS, SHARED_ELASTICITY, UNIFORM_MASS, TPP] {
+            for name in [HEAT, VISCOUS, SHARED_ELASTICITY, UNIFORM_MASS, TPP] {
                 assert_eq!(source(file).contains(&format!("override {name}")), given.iter().any(|c| c.0 == name), "{file}: {name}");
             }
         }
