@@ -436,12 +436,7 @@ fn fused_deformation_and_stress_steps_are_the_split_steps() {
         assert!(newly > 0, "the shared state should make some particles fail");
         println!("{threads} threads a particle, 20 steps, {newly} particles failed in them:");
         let mut r = Report::new();
-        r.check("fused: u", rel_diff(&f.u, &s.u), TOL_FUSED);
-        r.check("fused: v", rel_diff(&f.v, &s.v), TOL_FUSED);
-        r.check("fused: H", rel_diff(&h_of(&f.f), &h_of(&s.f)), TOL_FUSED);
-        r.check("fused: s", rel_diff(&f.s, &s.s), TOL_FUSED);
-        r.check("fused: p", rel_diff(&scalar(&f.p), &scalar(&s.p)), TOL_FUSED);
-        r.check("fused: ep", rel_diff(&scalar(&f.ep), &scalar(&s.ep)), TOL_FUSED);
+        common::check_state_fields(&mut r, "fused", &f, &s, TOL_FUSED);
         r.check("fused: D", rel_diff(&scalar(&f.d), &scalar(&s.d)), TOL_FUSED);
         r.check("fused: e", rel_diff(&scalar(&f.e), &scalar(&s.e)), TOL_FUSED);
         r.check("fused: wp", rel_diff(&scalar(&f.wp), &scalar(&s.wp)), TOL_FUSED);

@@ -239,12 +239,7 @@ fn fused_heating_steps_are_the_split_steps() {
     split.advance(100).unwrap();
     let (f, s) = (fused.snapshot(), split.snapshot());
     let mut r = Report::new();
-    r.check("fused: u", rel_diff(&f.u, &s.u), TOL_FUSED);
-    r.check("fused: v", rel_diff(&f.v, &s.v), TOL_FUSED);
-    r.check("fused: H", rel_diff(&h_of(&f.f), &h_of(&s.f)), TOL_FUSED);
-    r.check("fused: s", rel_diff(&f.s, &s.s), TOL_FUSED);
-    r.check("fused: p", rel_diff(&scalar(&f.p), &scalar(&s.p)), TOL_FUSED);
-    r.check("fused: ep", rel_diff(&scalar(&f.ep), &scalar(&s.ep)), TOL_FUSED);
+    common::check_state_fields(&mut r, "fused", &f, &s, TOL_FUSED);
     r.check("fused: change of T", rel_diff(&change1(&f.temp, &st.temp), &change1(&s.temp, &st.temp)), TOL_FUSED);
     r.check("fused: change of e", rel_diff(&change1(&f.e, &st.e), &change1(&s.e, &st.e)), TOL_FUSED);
     r.check("fused: wbody", rel_diff(&scalar(&f.wbody), &scalar(&s.wbody)), TOL_FUSED);

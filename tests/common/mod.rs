@@ -84,6 +84,19 @@ pub fn rel_diff<const K: usize>(a: &[[f64; K]], b: &[[f64; K]]) -> f64 {
     if den == 0.0 { num } else { num / den }
 }
 
+/// The fields of a step's state that every pass moves, `a` against `b` ([`rel_diff`], `H = F - I`), as
+/// `"{label}: {field}"` rows of `r` within `tol`.
+pub fn check_state_fields(r: &mut Report, label: &str, a: &ringsph::engine::State, b: &ringsph::engine::State, tol: f64) {
+    let h = |f: &[[f64; 9]]| f.iter().map(|f| std::array::from_fn(|k| f[k] - if k % 4 == 0 { 1.0 } else { 0.0 })).collect::<Vec<[f64; 9]>>();
+    let one = |v: &[f64]| v.iter().map(|&x| [x]).collect::<Vec<[f64; 1]>>();
+    r.check(&format!("{label}: u"), rel_diff(&a.u, &b.u), tol);
+    r.check(&format!("{label}: v"), rel_diff(&a.v, &b.v), tol);
+    r.check(&format!("{label}: H"), rel_diff(&h(&a.f), &h(&b.f)), tol);
+    r.check(&format!("{label}: s"), rel_diff(&a.s, &b.s), tol);
+    r.check(&format!("{label}: p"), rel_diff(&one(&a.p), &one(&b.p)), tol);
+    r.check(&format!("{label}: ep"), rel_diff(&one(&a.ep), &one(&b.ep)), tol);
+}
+
 /// Is particle `i` at least `layers` spacings inside every face of the bar's box?
 pub fn interior(scene: &Scene, i: usize, layers: f64) -> bool {
     let dx = scene.numerics.dx;
