@@ -9,6 +9,12 @@
 @group(0) @binding(6) var<storage, read> nbr: array<u32>;
 @group(0) @binding(7) var<storage, read> active_bits: array<u32>;
 @group(0) @binding(8) var<storage, read_write> disp: array<vec4f>;
+/// The fracture pass's lists and indirect arguments (fracture_reset.wgsl's), which the first thread empties
+/// for the next step's stress pass: in a step the fracture pass ends without its reset dispatch.
+@group(0) @binding(9) var<storage, read_write> fail_list: array<u32>;
+@group(0) @binding(10) var<storage, read_write> fail_args: array<u32>;
+@group(0) @binding(11) var<storage, read_write> touch_list: array<u32>;
+@group(0) @binding(12) var<storage, read_write> touch_args: array<u32>;
 
 /// Set by the host (gpu::buffers::Buffers::uniform_mass): every particle has the same mass, so a neighbour's
 /// is the particle's own (no read of `disp[j].w` per pair).
@@ -55,6 +61,13 @@ fn row_sum(i: u32, lane: u32) -> vec3f {
 /// failed particles move with `v` (SPEC §4; mirrors CpuEngine::position_pass).
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_index) lid: u32) {
+    if (gid.x == 0u) {
+        // fracture_reset.wgsl's work (the fracture pass's indirect dispatches of this step are done).
+        fail_list[0] = 0u;
+        fail_args[0] = 0u;
+        touch_list[0] = 0u;
+        touch_args[0] = 0u;
+    }
     let i = gid.x / TPP;
     let lane = gid.x % TPP;
     let live = i < params.n;

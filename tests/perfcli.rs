@@ -155,10 +155,10 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
             assert!(!fused[k], "cpu: fuses_deformation_and_stress");
             continue;
         }
-        // A bar step: deformation and stress (one dispatch where fused, else two), force, position, and the
-        // fracture pass (damage is on in the bars: decide, apply and renormalise indirect, then the reset),
-        // recorded whether or not anything fails.
-        let want = if fused[k] { 7 } else { 8 };
+        // A bar step: deformation and stress (one dispatch where fused, else two), force, position (which
+        // also empties the fracture pass's lists), and the fracture pass (damage is on in the bars: decide,
+        // apply and renormalise, indirect), recorded whether or not anything fails.
+        let want = if fused[k] { 6 } else { 7 };
         assert_eq!((count.as_u64(), indirect.as_u64()), (Some(want), Some(3)), "gpu: dispatches a step");
         // The probe's time: positive; the empty indirect dispatch's is a difference of two timings (finite).
         assert!(us.as_f64().expect("gpu: dispatch_us") > 0.0, "gpu: dispatch_us = {us}");

@@ -6,7 +6,8 @@
 //! 2. `fracture.wgsl:apply` clears the marked pairs from `active` and lists the touched particles;
 //! 3. `renormalise.wgsl` recomputes their kernels and `Q`, `q`;
 //!
-//! 4. `fracture_reset.wgsl` (one thread) empties the lists and zeroes the arguments for the next step.
+//! 4. `fracture_reset.wgsl` (one thread) empties the lists and zeroes the arguments for the next step; in a
+//!    step the position pass's first thread does it instead (`position.wgsl`), a dispatch less.
 //!
 //! The cone test is made in f32 from positions split into hi + lo parts; where one of its margins is within
 //! `layout::CONE_BAND * dx` of zero, the decision is taken from a table of f64 decisions built here, once, by
@@ -104,16 +105,22 @@ impl FracturePass {
         Ok(FracturePass { prune, renormalise, reset, _table: buf, table_entries })
     }
 
-    /// Records the whole pass: decide, apply, renormalise (all indirect), then the reset.
+    /// Records the whole pass alone: decide, apply, renormalise (all indirect), then the reset.
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, b: &Buffers) {
-        self.prune.dispatch_indirect(cp, 0, &b.fail_args);
-        self.prune.dispatch_indirect(cp, 1, &b.fail_args);
-        self.renormalise.dispatch_indirect(cp, 0, &b.touch_args);
+        self.record_in_step(cp, b);
         self.reset.dispatch_groups(cp, 0, 1, 1);
     }
 
-    /// The dispatches `record` makes, and how many of them are indirect.
-    pub const DISPATCHES: (u32, u32) = (4, 3);
+    /// Records the pass as a step does: without the reset, which the step's position pass does (its first
+    /// thread, `position.wgsl`).
+    pub fn record_in_step(&self, cp: &mut wgpu::ComputePass<'_>, b: &Buffers) {
+        self.prune.dispatch_indirect(cp, 0, &b.fail_args);
+        self.prune.dispatch_indirect(cp, 1, &b.fail_args);
+        self.renormalise.dispatch_indirect(cp, 0, &b.touch_args);
+    }
+
+    /// The dispatches `record_in_step` makes, and how many of them are indirect (`record`: one more).
+    pub const DISPATCHES: (u32, u32) = (3, 3);
 }
 
 /// The particles a load hands to the next fracture pass: failed, with a pair still active (as

@@ -237,9 +237,9 @@ impl GpuEngine {
         self.ensure_fdot();
     }
 
-    /// Records `pass` into `cp` as a step records it: where the fused pass is there, the loading pass without
-    /// its heating, the deformation pass as the fused pass (which heats), and the stress pass (which it
-    /// holds) as nothing.
+    /// Records `pass` into `cp` as a step records it: the fracture pass without its reset (the position pass
+    /// does it); and where the fused pass is there, the loading pass without its heating, the deformation
+    /// pass as the fused pass (which heats), and the stress pass (which it holds) as nothing.
     fn record_in_step(&self, cp: &mut wgpu::ComputePass<'_>, pass: Pass) {
         match (pass, &self.deformation_stress) {
             (Pass::Loading, Some(_)) => {
@@ -249,6 +249,11 @@ impl GpuEngine {
             }
             (Pass::Deformation, Some(fused)) => fused.record(cp, self.n()),
             (Pass::Stress, Some(_)) => {}
+            (Pass::Fracture, _) => {
+                if let Some(f) = &self.fracture {
+                    f.record_in_step(cp, &self.buffers);
+                }
+            }
             _ => self.record(cp, pass),
         }
     }

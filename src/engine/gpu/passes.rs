@@ -375,6 +375,10 @@ impl PositionPass {
                 (Read, &b.nbr),
                 (Read, &b.active),
                 (ReadWrite, &b.disp),
+                (ReadWrite, &b.fail_list),
+                (ReadWrite, &b.fail_args),
+                (ReadWrite, &b.touch_list),
+                (ReadWrite, &b.touch_args),
             ],
         ), b.threads_per_particle)
     }
