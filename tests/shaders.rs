@@ -1,4 +1,5 @@
-//! Every WGSL shader (common.wgsl + pass) parses, validates and builds a pipeline for each entry point.
+//! Every WGSL shader (common.wgsl + pass) parses, validates and builds a pipeline for each entry point; the
+//! fused deformation and stress pass only where the adapter binds its 18 storage buffers (not on GL).
 
 mod common;
 
@@ -14,7 +15,12 @@ fn every_shader_compiles() {
         }
     };
     println!("adapter: {}", gpu.describe());
-    if let Err(e) = shaders::validate_all(&gpu.device) {
-        panic!("shader validation failed:\n{e}");
+    match shaders::validate_all(&gpu.device) {
+        Ok(left_out) if left_out.is_empty() => {}
+        Ok(left_out) => {
+            assert!(gpu.limits.max_storage_buffers_per_shader_stage < ringsph::engine::gpu::passes::DeformationStressPass::STORAGE_BUFFERS, "{left_out:?} left out on an adapter that binds them");
+            println!("not built on this adapter (too few storage buffers a stage): {left_out:?}");
+        }
+        Err(e) => panic!("shader validation failed:\n{e}"),
     }
 }

@@ -123,10 +123,17 @@ pub fn source(file: &str) -> String {
 }
 
 /// Compiles every shader and builds a pipeline for each entry point (layouts derived from the shader),
-/// collecting validation errors instead of panicking. Used by the shader compile test.
-pub fn validate_all(device: &wgpu::Device) -> Result<(), String> {
+/// collecting validation errors instead of panicking. Used by the shader compile test. The fused deformation
+/// and stress pass is left out where the device cannot bind it (`DeformationStressPass::fits`: the engine
+/// does not build it there either); the files left out are returned.
+pub fn validate_all(device: &wgpu::Device) -> Result<Vec<&'static str>, String> {
     let mut errors = Vec::new();
+    let mut left_out = Vec::new();
     for (file, _, entries) in PASSES {
+        if file == super::passes::DeformationStressPass::FILE && !super::passes::DeformationStressPass::fits(&device.limits()) {
+            left_out.push(file);
+            continue;
+        }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(file),
@@ -147,7 +154,7 @@ pub fn validate_all(device: &wgpu::Device) -> Result<(), String> {
         }
     }
     if errors.is_empty() {
-        Ok(())
+        Ok(left_out)
     } else {
         Err(errors.join("\n"))
     }
