@@ -398,56 +398,59 @@ fn steps_match() {
 /// A step with the deformation and stress passes fused in one dispatch (`deformation_stress.wgsl`, where the
 /// adapter binds its 18 storage buffers) is the step with the two passes apart: 20 steps from the shared
 /// state (failures in the first step, removed pairs, kernel fallbacks; model6, corrected kernel with
-/// hourglass and viscosity), with rows summed by 1 and by 4 threads a particle. The fused shader runs the
-/// same f32 operations, but its compiler may contract other multiplies and adds into fused ones: on lavapipe
-/// (2026-12-21) one step leaves `F`, `v`, the stress and every scalar the same bit for bit and `u` within
-/// 3.9e-9 (the density that XSPH weighs by, `rho0 / J`, is rounded differently), and the difference grows
-/// as the steps feed it back: after 20 steps at most 8.6e-7 (`s`, 4 threads a particle; `v` 5.6e-7, `H`
-/// 5.8e-7). The tolerance, 1e-5, is ~100 f32 roundings; an `Fdot` off by 1e-3 in the fused pass moves `v`,
-/// `s` and `epdot` by 3-10e-4 (tried).
+/// hourglass and viscosity); an engine with 4 threads a particle steps apart. The fused shader runs the
+/// same f32 operations, but its compiler may contract multiplies and adds into fused ones where the passes'
+/// compilers do not: on lavapipe (2026-12-21) the states are the same bit for bit. A first version, which
+/// called the stress update in both arms of a branch, differed after one step in `u` by 3.9e-9 (the density
+/// that XSPH weighs by, `rho0 / J`, rounded differently), after 20 by at most 6.8e-7 (`s`; `v` 5.6e-7). The
+/// tolerance, 1e-5, is ~100 f32 roundings; an `Fdot` off by 1e-3 in the fused pass moves `v`, `s` and
+/// `epdot` by 3-10e-4 (tried).
 #[test]
 fn fused_deformation_and_stress_steps_are_the_split_steps() {
     const TOL_FUSED: f64 = 1e-5;
-    for threads in [1, 4] {
-        let scene = bar_scene(KernelMode::Corrected, 1.0, [1.0, 2.0]);
-        let Some(mut fused) = gpu_engine_split(&scene, threads) else { return };
-        if !fused.fuses_deformation_and_stress() {
-            println!("skipped: the adapter binds fewer than 18 storage buffers a stage, so steps are split anyway");
-            return;
-        }
-        let mut split = gpu_engine_split(&scene, threads).expect("a second engine on the adapter");
-        let fused_bytes = split.device_bytes().unwrap();
-        split.split_steps();
-        assert!(!split.fuses_deformation_and_stress());
-        // Split steps store `Fdot`: room for it, 48 B a particle, that a fused engine leaves out.
-        let n = scene.len() as u64;
-        let split_bytes = split.device_bytes().unwrap();
-        println!("device memory: fused {fused_bytes} B, split {split_bytes} B ({n} particles)");
-        assert!(split_bytes >= fused_bytes + 48 * (n - 1), "fused {fused_bytes} B, split {split_bytes} B");
-        assert_eq!(fused.dispatches_per_step().unwrap().0 + 1, split.dispatches_per_step().unwrap().0);
-        let st = shared_state(&scene);
-        fused.load(&st);
-        split.load(&st);
-        let g0 = fused.snapshot();
-        fused.advance(20).unwrap();
-        split.advance(20).unwrap();
-        let (f, s) = (fused.snapshot(), split.snapshot());
-        let newly = s.failed.iter().zip(&st.failed).filter(|(a, b)| **a && !**b).count();
-        assert!(newly > 0, "the shared state should make some particles fail");
-        println!("{threads} threads a particle, 20 steps, {newly} particles failed in them:");
-        let mut r = Report::new();
-        common::check_state_fields(&mut r, "fused", &f, &s, TOL_FUSED);
-        r.check("fused: D", rel_diff(&scalar(&f.d), &scalar(&s.d)), TOL_FUSED);
-        r.check("fused: e", rel_diff(&scalar(&f.e), &scalar(&s.e)), TOL_FUSED);
-        r.check("fused: wp", rel_diff(&scalar(&f.wp), &scalar(&s.wp)), TOL_FUSED);
-        r.check("fused: epdot", rel_diff(&scalar(&f.epdot), &scalar(&s.epdot)), TOL_FUSED);
-        // T is stored as T - Tr in f32, whose rounding at the loaded temperatures is most of its small change.
-        check_change(&mut r, "fused: change of T", TOL_FUSED, (&f.temp, &g0.temp), (&s.temp, &g0.temp));
-        r.check("fused: failed flags differing", f.failed.iter().zip(&s.failed).filter(|(a, b)| a != b).count() as f64, 0.0);
-        r.check("fused: pairs differing", f.active.iter().zip(&s.active).map(|(a, b)| (a ^ b).count_ones()).sum::<u32>() as f64, 0.0);
-        assert_eq!(fused.failures(), split.failures());
-        r.finish();
+    let scene = bar_scene(KernelMode::Corrected, 1.0, [1.0, 2.0]);
+    // With more threads a particle than one, steps keep the passes apart (DeformationStressPass::used).
+    if let Some(four) = gpu_engine_split(&scene, 4) {
+        assert!(!four.fuses_deformation_and_stress(), "4 threads a particle should step the passes apart");
     }
+    let threads = 1;
+    let Some(mut fused) = gpu_engine_split(&scene, threads) else { return };
+    if !fused.fuses_deformation_and_stress() {
+        println!("skipped: the adapter binds fewer than 18 storage buffers a stage, so steps are split anyway");
+        return;
+    }
+    let mut split = gpu_engine_split(&scene, threads).expect("a second engine on the adapter");
+    let fused_bytes = split.device_bytes().unwrap();
+    split.split_steps();
+    assert!(!split.fuses_deformation_and_stress());
+    // Split steps store `Fdot`: room for it, 48 B a particle, that a fused engine leaves out.
+    let n = scene.len() as u64;
+    let split_bytes = split.device_bytes().unwrap();
+    println!("device memory: fused {fused_bytes} B, split {split_bytes} B ({n} particles)");
+    assert!(split_bytes >= fused_bytes + 48 * (n - 1), "fused {fused_bytes} B, split {split_bytes} B");
+    assert_eq!(fused.dispatches_per_step().unwrap().0 + 1, split.dispatches_per_step().unwrap().0);
+    let st = shared_state(&scene);
+    fused.load(&st);
+    split.load(&st);
+    let g0 = fused.snapshot();
+    fused.advance(20).unwrap();
+    split.advance(20).unwrap();
+    let (f, s) = (fused.snapshot(), split.snapshot());
+    let newly = s.failed.iter().zip(&st.failed).filter(|(a, b)| **a && !**b).count();
+    assert!(newly > 0, "the shared state should make some particles fail");
+    println!("{threads} threads a particle, 20 steps, {newly} particles failed in them:");
+    let mut r = Report::new();
+    common::check_state_fields(&mut r, "fused", &f, &s, TOL_FUSED);
+    r.check("fused: D", rel_diff(&scalar(&f.d), &scalar(&s.d)), TOL_FUSED);
+    r.check("fused: e", rel_diff(&scalar(&f.e), &scalar(&s.e)), TOL_FUSED);
+    r.check("fused: wp", rel_diff(&scalar(&f.wp), &scalar(&s.wp)), TOL_FUSED);
+    r.check("fused: epdot", rel_diff(&scalar(&f.epdot), &scalar(&s.epdot)), TOL_FUSED);
+    // T is stored as T - Tr in f32, whose rounding at the loaded temperatures is most of its small change.
+    check_change(&mut r, "fused: change of T", TOL_FUSED, (&f.temp, &g0.temp), (&s.temp, &g0.temp));
+    r.check("fused: failed flags differing", f.failed.iter().zip(&s.failed).filter(|(a, b)| a != b).count() as f64, 0.0);
+    r.check("fused: pairs differing", f.active.iter().zip(&s.active).map(|(a, b)| (a ^ b).count_ones()).sum::<u32>() as f64, 0.0);
+    assert_eq!(fused.failures(), split.failures());
+    r.finish();
 }
 
 /// The kernel pass alone reproduces `L = G^-T` to f32 precision: `sum_j V_j (X_j - X_i) (x) gW_ij = I`.

@@ -322,10 +322,10 @@ fn cone_table_covers_what_f32_cannot_decide() {
 /// per submission of `check_every` steps, the cpu engine every step) and place, the same fragments and the
 /// failed particles within 2%. About two minutes on lavapipe.
 /// The run goes to 18 us, past the last change of the fragment count on either engine: the fifth fragment
-/// comes off at 14.25 us on the cpu engine and, on the gpu engine, at 15.26 us with the deformation and
-/// stress passes fused in one dispatch and before 15 us with them apart (2026-12-21, lavapipe), the same f32
-/// operations differently contracted by the shader compiler. The run ended at 15 us before that: between
-/// the two.
+/// comes off at 14.25 us on the cpu engine and at 15.0-15.06 us on lavapipe (between its rows at 14.86 and
+/// 15.06 us; 2026-12-21). The run ended at 15 us before, on that transition: a first version of the fused
+/// deformation and stress pass, whose f32 results differed from the passes apart at rounding level, had it
+/// at 15.26 us and failed here, and GL (4 fragments at 15 us) failed here for the same reason.
 #[test]
 fn bar_5k_breaks_alike_on_both_engines() {
     use ringsph::engine::EngineKind;
@@ -346,9 +346,8 @@ fn bar_5k_breaks_alike_on_both_engines() {
     println!("first fracture: gpu - cpu = {:.3e} s, gpu resolution {:.3e} s, cpu {:.3e} s", tg - tc, g.first_fracture_resolution_s, c.first_fracture_resolution_s);
     // The gpu engine looks for the cut once per submission of `check_every` steps. The failures that lead to
     // it are decided in f32 against f64 near D = D_c (below), so either engine can reach it a few steps
-    // first: the two times are within one submission of each other (measured: the gpu 36 cpu steps, 1.6e-7
-    // s, later, with the fused deformation and stress pass; 10 steps, 4.4e-8 s, earlier with the two apart;
-    // a submission is 2.8e-7 s), at the same sections.
+    // first: the two times are within one submission of each other (measured: the gpu 10 cpu steps, 4.4e-8
+    // s, earlier; a submission is 2.8e-7 s), at the same sections.
     assert!((tg - tc).abs() <= g.first_fracture_resolution_s + 1e-15, "first fracture at {tc:e} s (cpu), {tg:e} s (gpu)");
     assert_eq!(c.first_fracture_at, g.first_fracture_at);
     // Up to the first failure the runs are the same computation in f64 and f32: every column agrees.
@@ -362,9 +361,8 @@ fn bar_5k_breaks_alike_on_both_engines() {
         assert!(figure <= tol, "{name}: {figure}");
     }
     // After it, which particle fails at which step is decided in f32 against f64 near D = D_c, and the
-    // failures feed each other: measured 207 (cpu) against 206 (gpu) failed at the end, at most 7 apart in a
-    // row (the gpu's failures lagging from 13.6 us), 5 fragments on both. The outcome agrees: the same
-    // fragments, failed particles within 2%.
+    // failures feed each other: measured 207 (cpu) against 206 (gpu) failed at the end, at most 3 apart in a
+    // row, 5 fragments on both. The outcome agrees: the same fragments, failed particles within 2%.
     let worst_rows = fc.iter().zip(&fg).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     println!("failed particles: cpu {} gpu {}; largest difference in a row {worst_rows}; fragments {} / {}", c.failed_particles, g.failed_particles, c.fragments, g.fragments);
     common::assert_same_breakup(c, g);

@@ -75,7 +75,7 @@ pub struct Buffers {
     /// non-zero one ([`Buffers::store_f_off`]). Else it is one placeholder row (17 MB less at 366k).
     pub f_off_full: bool,
     /// Whether `fdot` holds every particle's `Fdot`: where a step records the deformation and stress passes
-    /// apart (the adapter cannot bind `DeformationStressPass`), or once one of them has run alone or a load
+    /// apart (not `DeformationStressPass::used`), or once one of them has run alone or a load
     /// has brought an `Fdot` ([`Buffers::store_fdot`]). Else it is one placeholder row, which the fused pass
     /// does not bind (17.6 MB less at 366k).
     pub fdot_full: bool,
@@ -190,7 +190,7 @@ impl Buffers {
         let d = &gpu.device;
         let vec4s = |label: &str, rows: u64| storage(d, label, n * rows * VEC4);
         let f_off_full = scene.numerics.renormalisation == crate::scene::Renormalisation::Continuous;
-        let fdot_full = !super::passes::DeformationStressPass::fits(&gpu.limits);
+        let fdot_full = !super::passes::DeformationStressPass::used(&gpu.limits, threads_per_particle);
         let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         let b = Buffers {
             params: d.create_buffer(&wgpu::BufferDescriptor {

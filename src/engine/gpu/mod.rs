@@ -73,7 +73,8 @@ pub struct GpuEngine {
     deformation: DeformationPass,
     stress: StressPass,
     /// The two passes above in one dispatch, which a step records in their place, where the adapter binds
-    /// its storage buffers (`DeformationStressPass::fits`); `None` elsewhere, or after `split_steps`.
+    /// its storage buffers and the pair loops run a thread a particle (`DeformationStressPass::used`);
+    /// `None` elsewhere, or after `split_steps`.
     deformation_stress: Option<DeformationStressPass>,
     force: ForcePass,
     position: PositionPass,
@@ -144,7 +145,7 @@ impl GpuEngine {
         let buffers = Buffers::new(&gpu, &scene, &params, neighbours, threads_per_particle)?;
         memtrace("gpu engine: buffers, static uploads");
         let d = &gpu.device;
-        let fused = DeformationStressPass::fits(&gpu.limits);
+        let fused = DeformationStressPass::used(&gpu.limits, threads_per_particle);
         let mut engine = GpuEngine {
             kernel: KernelPass::new(d, &buffers),
             loading: scene.loading.as_ref().map(|_| LoadingPass::new(d, &buffers, params.n_bodies, params.body_groups)),

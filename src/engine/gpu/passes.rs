@@ -253,9 +253,9 @@ impl StressPass {
 /// neither writes nor reads it back (nor reads `H` and the kernel rows again), and has a dispatch less; in
 /// a scene with currents it also does the loading pass's Joule heating ([`LoadingPass::record_in_step`]),
 /// one more dispatch less.
-/// Built only where the adapter binds [`Self::STORAGE_BUFFERS`] storage buffers a stage (Vulkan adapters
-/// bind 32 or more; wgpu's GL backend 16): elsewhere a step records the two passes, which also run alone
-/// (`Engine::run_pass`).
+/// Used only where the adapter binds [`Self::STORAGE_BUFFERS`] storage buffers a stage (Vulkan adapters
+/// bind 32 or more; wgpu's GL backend 16) and the pair loops run one thread a particle ([`Self::used`]):
+/// elsewhere a step records the two passes, which also run alone (`Engine::run_pass`).
 pub struct DeformationStressPass(Program, u32);
 
 impl DeformationStressPass {
@@ -265,6 +265,15 @@ impl DeformationStressPass {
     /// Whether an adapter with `limits` binds the pass.
     pub fn fits(limits: &wgpu::Limits) -> bool {
         limits.max_storage_buffers_per_shader_stage >= Self::STORAGE_BUFFERS
+    }
+
+    /// Whether the engine's steps use the pass: where it fits, and with one thread a particle. With more
+    /// (`Buffers::threads_per_particle`) only the first of a particle's threads would run its stress update,
+    /// which the stress pass alone runs on every thread: on lavapipe, 7kv at 4 threads a particle, the
+    /// loading, deformation and stress passes took 0.84-0.97 (median ~0.86) of the force pass's device time
+    /// fused against 0.66-0.75 (~0.74) apart (four interleaved benches each, 2026-12-21).
+    pub fn used(limits: &wgpu::Limits, threads_per_particle: u32) -> bool {
+        Self::fits(limits) && threads_per_particle == 1
     }
 
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
