@@ -18,12 +18,9 @@ impl GpuEngine {
         if !self.gpu.timestamps || steps == 0 {
             return None;
         }
-        self.work += 1;
+        self.stepping(steps);
         let steps = steps.min(MAX_TIMED_STEPS) as u32;
         let fused = self.deformation_stress.is_some();
-        if fused {
-            self.fdot_current = false;
-        }
         let passes: Vec<Pass> = STEP_PASSES.into_iter().filter(|&p| !(fused && p == Pass::Stress)).collect();
         let per = passes.len() as u32;
         let count = 2 * per * steps;
