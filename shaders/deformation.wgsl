@@ -17,8 +17,8 @@
 
 /// Deformation pass: `H = F - I = sum V_j (u_j - u_i) (x) gW_ij`, `Fdot` likewise from `v`; failed
 /// particles keep theirs (SPEC §2; mirrors CpuEngine::deformation_pass). A step records
-/// deformation_stress.wgsl instead where the adapter binds its storage buffers; this pass runs alone
-/// (`Engine::run_pass`) and in the steps of adapters with fewer.
+/// deformation_stress.wgsl instead where it can (gpu::passes::DeformationStressPass::used); this pass runs
+/// alone (`Engine::run_pass`) and in the other steps.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u, @builtin(local_invocation_index) lid: u32) {
     let i = gid.x / TPP;

@@ -1,7 +1,8 @@
 // deformation_stress.wgsl: the deformation and stress passes of a step in one dispatch (issue 9): each
 // particle's `F = I + H` and `Fdot` from its row (SPEC §2), then its material update from them (SPEC §3,
 // §5, §6), with `Fdot` kept in registers instead of stored for a second dispatch. It binds 18 storage
-// buffers; on adapters with fewer a step records deformation.wgsl and stress.wgsl (gpu::passes).
+// buffers; on adapters with fewer, and with more than one thread a particle in the pair loops, a step
+// records deformation.wgsl and stress.wgsl (gpu::passes::DeformationStressPass::used).
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> pos0: array<vec4f>;

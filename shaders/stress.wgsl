@@ -19,8 +19,8 @@
 @group(0) @binding(12) var<storage, read_write> counters: array<atomic<u32>>;
 
 /// Stress pass (SPEC §5, §6; mirrors CpuEngine::stress_pass). A step records deformation_stress.wgsl instead
-/// where the adapter binds its storage buffers; this pass runs alone (`Engine::run_pass`) and in the steps of
-/// adapters with fewer.
+/// where it can (gpu::passes::DeformationStressPass::used); this pass runs alone (`Engine::run_pass`) and in
+/// the other steps.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3u) {
     let i = gid.x;

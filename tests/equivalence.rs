@@ -416,7 +416,7 @@ fn fused_deformation_and_stress_steps_are_the_split_steps() {
     let threads = 1;
     let Some(mut fused) = gpu_engine_split(&scene, threads) else { return };
     if !fused.fuses_deformation_and_stress() {
-        println!("skipped: the adapter binds fewer than 18 storage buffers a stage, so steps are split anyway");
+        println!("skipped: steps keep the passes apart here (fewer than 18 storage buffers a stage, or more than one thread a particle)");
         return;
     }
     let mut split = gpu_engine_split(&scene, threads).expect("a second engine on the adapter");

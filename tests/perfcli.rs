@@ -145,7 +145,7 @@ fn a_tiny_bench_writes_bench_json_with_every_field_finite() {
     let dispatch_fields = ["dispatches_per_step", "indirect_dispatches_per_step", "dispatch_us", "empty_indirect_dispatch_us"];
     let dispatch: Vec<Vec<serde_json::Value>> = dispatch_fields.iter().map(|f| take(f)).collect();
     // Whether the deformation and stress passes are one dispatch: on the gpu engine where the adapter binds
-    // the fused pass (Vulkan adapters), never on the cpu engine.
+    // the fused pass (Vulkan adapters) at one thread a particle, never on the cpu engine.
     let fused: Vec<bool> = take("fuses_deformation_and_stress").iter().map(|f| f.as_bool().expect("fuses_deformation_and_stress")).collect();
     all_finite(&b, "bench");
     for (k, e) in engines.split(',').enumerate() {

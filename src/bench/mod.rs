@@ -116,7 +116,8 @@ pub struct Row {
     /// gpu engine: how many of those are indirect (the fracture pass's: zero workgroups while nothing fails).
     pub indirect_dispatches_per_step: Option<u32>,
     /// Whether a step forms `F`, `Fdot` and the stress update in one dispatch (`Engine::fuses_deformation_and_stress`:
-    /// the gpu engine where the adapter binds the fused pass's 18 storage buffers; false on the cpu engine).
+    /// the gpu engine where the adapter binds the fused pass's 18 storage buffers and the pair loops run one
+    /// thread a particle; false on the cpu engine).
     pub fuses_deformation_and_stress: bool,
     /// gpu engine: what a dispatch of the case's particle count in threads costs on the adapter right after
     /// one that wrote its buffer (`hardware::gpu_dispatch_cost`, a trivial probe on a device of its own)

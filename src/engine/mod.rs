@@ -287,7 +287,8 @@ pub trait Engine {
         None
     }
     /// Whether a step forms `F`, `Fdot` and the stress update in one pass over the particles, `Fdot` never
-    /// stored (the gpu engine where the adapter binds `deformation_stress.wgsl`); the passes are still
+    /// stored (the gpu engine where the adapter binds `deformation_stress.wgsl` and the pair loops run one
+    /// thread a particle: `DeformationStressPass::used`); the passes are still
     /// `Deformation` and `Stress` alone (`run_pass`).
     fn fuses_deformation_and_stress(&self) -> bool {
         false
