@@ -409,3 +409,27 @@ fn ring_8kv_series_match_after_200_steps() {
     r.check("summary: peak I2", rel(g.peak_I2_A, c.peak_I2_A), TOL_STEPS_LOADING);
     r.finish();
 }
+
+/// A ring that breaks, on the default adapter (where a Vulkan one binds it, the fused deformation and stress
+/// pass, which heats): the coarse 5 kV ring with the fast damage law of `gl_backend.rs` (~340 particles fail
+/// in bursts by 12 us, with the loading, heating and fracture passes all running), run to 12 us on both
+/// engines, gives the same break-up (`common::assert_same_breakup`: the same fragments, failed particles
+/// within 2%). Measured on lavapipe (fused): cpu 341 failed, 16 fragments; gpu 340, 16.
+#[test]
+fn fast_damage_ring_breaks_alike_on_both_engines() {
+    use ringsph::engine::EngineKind;
+    let sets: Vec<String> = common::FAST_DAMAGE_RING.iter().map(|s| s.to_string()).collect();
+    let cfg = ringsph::config::Config::shipped("5kv", &sets).unwrap();
+    let Some(gpu) = gpu_engine(&Arc::new(cfg.build_scene())) else { return };
+    let fused = gpu.fuses_deformation_and_stress();
+    drop(gpu);
+    let cpu = common::run_case("5kv", &common::FAST_DAMAGE_RING, EngineKind::Cpu, None, "fail-cpu");
+    let gpu = common::run_case("5kv", &common::FAST_DAMAGE_RING, EngineKind::Gpu, None, "fail-gpu");
+    let (c, g) = (&cpu.summary, &gpu.summary);
+    println!(
+        "5kv at 0.25 mm with fast damage to 12 us: cpu {} failed, {} fragments; gpu ({}, fused deformation and stress: {fused}) {} failed, {} fragments",
+        c.failed_particles, c.fragments, g.adapter, g.failed_particles, g.fragments
+    );
+    assert!(c.failed_particles > 100, "the run should fail many particles: {}", c.failed_particles);
+    common::assert_same_breakup(c, g);
+}

@@ -68,9 +68,8 @@ fn gpu_engine_on_gl_matches_cpu() {
     // runs). Measured now: cpu 341 failed, 16 fragments; GL and lavapipe 340, 16. The outcome is not
     // fragile: with `damage.S` 1% off either way the cpu engine gives 16 fragments, 340-343 failed, and
     // with `numerics.xsph_eps` moved by 2e-6 both engines give 16 and 340-341.
-    let sets = ["ring.dx=0.25 mm", "time.end=12 us", "output.interval=1 us", "damage.S=0.001 MPa", "damage.ep_threshold=0", "damage.weibull_mean=0.1", "damage.weibull_sd=0.1"];
-    let cpu = common::run_case("5kv", &sets, EngineKind::Cpu, None, "gl-fail-cpu");
-    let gl = common::run_case("5kv", &sets, EngineKind::Gpu, None, "gl-fail-gpu");
+    let cpu = common::run_case("5kv", &common::FAST_DAMAGE_RING, EngineKind::Cpu, None, "gl-fail-cpu");
+    let gl = common::run_case("5kv", &common::FAST_DAMAGE_RING, EngineKind::Gpu, None, "gl-fail-gpu");
     let (c, g) = (&cpu.summary, &gl.summary);
     println!("5kv at 0.25 mm with fast damage: cpu {} failed, {} fragments; GL {} failed, {} fragments", c.failed_particles, c.fragments, g.failed_particles, g.fragments);
     assert!(c.failed_particles > 100, "the run should fail many particles: {}", c.failed_particles);

@@ -230,6 +230,11 @@ pub fn series_tolerance(cpu: &RunOutput, name: &str, tol: f64) -> f64 {
     tol + f32::EPSILON as f64 / largest
 }
 
+/// Overrides of the 5kv case for a coarse ring whose damage law is fast enough that ~340 particles fail in
+/// bursts by 12 us (`gl_backend.rs` on the GL adapter, `equivalence_ring.rs` on the default one).
+pub const FAST_DAMAGE_RING: [&str; 7] =
+    ["ring.dx=0.25 mm", "time.end=12 us", "output.interval=1 us", "damage.S=0.001 MPa", "damage.ep_threshold=0", "damage.weibull_mean=0.1", "damage.weibull_sd=0.1"];
+
 /// The same break-up from a gpu run as from the cpu's, where which particle fails in which step is decided
 /// in f32 against f64 near `D = D_c`: the same fragments, and failed particles within 2% of the cpu's.
 pub fn assert_same_breakup(cpu: &ringsph::output::Summary, gpu: &ringsph::output::Summary) {
