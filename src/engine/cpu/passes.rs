@@ -319,47 +319,50 @@ impl BlockLoop for ForceLoop<'_> {
     fn block(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, block: Range<usize>) {
         let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, with_w } = *self;
         let mut rows = Rows::default();
+        // The row's stabilisation forces per unit `V_i V_j`, formed four pairs at a time before the pairs'
+        // internal forces are (two loops, so that neither's working set spills the other's registers).
+        let mut stab_row: Vec<Vector3<f64>> = Vec::new();
         for i in block {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
-            let (qmi, qvi, voli) = (q_mat[i], q_vec[i], L::splat(sc.volume[i]));
-            let ri = if stab.on { Some(stab.row(sc, topo, u, v, h, i)) } else { None };
+            let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
             let row = topo.row_slices(i, &mut rows);
-            // The row's half pairs four at a time; a short last batch repeats its last pair in the unused
-            // lanes. A pair active neither way (activity 0) is computed and not added.
             let len = row.j.len();
-            let mut start = 0;
-            while start < len {
-                let n = (len - start).min(LANES);
-                let at = |k: usize| start + k.min(n - 1);
-                let js: [usize; LANES] = std::array::from_fn(|k| row.j[at(k)] as usize);
-                let w = L::from_fn(|k| row.w[at(k)]);
-                let volj = L::gather(&js, |j| sc.volume[j]);
-                // The stabilisation force: `0 + hourglass + viscosity` (the terms that are on).
-                let zero = [L::splat(0.0); 3];
-                let (s_j, s_i) = match &ri {
-                    Some(ri) => {
-                        let g = std::array::from_fn(|k| row.g[at(k)]);
-                        let s = stab.forces(sc, u, v, h, ri, &js, w, &g);
-                        (lanes::scale_v(s, volj), lanes::scale_v(s, voli))
-                    }
-                    None => (zero, zero),
-                };
-                for (k, &j) in js.iter().enumerate().take(n) {
-                    let (a, gw) = (row.a[start + k], row.g[start + k]);
-                    // The internal force, one pair at a time (its few operations a pair gain nothing in
-                    // lanes, measured); antisymmetric in the raw gradient: the term of `(j, i)` is `-t`.
-                    let t = if with_w { (qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * row.w[start + k] } else { (qmi + q_mat[j]) * gw };
-                    if a & TO_I != 0 {
-                        force += t * volj.0[k];
-                        fstab += lanes::lane(&s_j, k);
-                    }
-                    if a & TO_J != 0 {
-                        let out = acc.at(j);
-                        out[0] -= t * voli.0[k];
-                        out[1] -= lanes::lane(&s_i, k);
-                    }
+            stab_row.clear();
+            if stab.on {
+                let ri = stab.row(sc, topo, u, v, h, i);
+                // The row's half pairs four at a time; a short last batch repeats its last pair in the
+                // unused lanes, whose results are dropped. A pair active neither way (activity 0) is
+                // computed and not added.
+                let mut start = 0;
+                while start < len {
+                    let n = (len - start).min(LANES);
+                    let at = |k: usize| start + k.min(n - 1);
+                    let js: [usize; LANES] = std::array::from_fn(|k| row.j[at(k)] as usize);
+                    let w = L::from_fn(|k| row.w[at(k)]);
+                    let g = std::array::from_fn(|k| row.g[at(k)]);
+                    // `0 + hourglass + viscosity` (the terms that are on).
+                    let s = stab.forces(sc, u, v, h, &ri, &js, w, &g);
+                    stab_row.extend((0..n).map(|k| lanes::lane(&s, k)));
+                    start += n;
                 }
-                start += n;
+            } else {
+                stab_row.resize(len, Vector3::zeros());
+            }
+            for ((((&j, &a), &gw), &wt), &s) in row.j.iter().zip(row.a).zip(row.g).zip(row.w).zip(&stab_row) {
+                let j = j as usize;
+                let volj = sc.volume[j];
+                // The internal force, one pair at a time (its few operations a pair gain nothing in lanes,
+                // measured); antisymmetric in the raw gradient: the term of `(j, i)` is `-t`.
+                let t = if with_w { (qmi + q_mat[j]) * gw + (qvi - q_vec[j]) * wt } else { (qmi + q_mat[j]) * gw };
+                if a & TO_I != 0 {
+                    force += t * volj;
+                    fstab += s * volj;
+                }
+                if a & TO_J != 0 {
+                    let out = acc.at(j);
+                    out[0] -= t * voli;
+                    out[1] -= s * voli;
+                }
             }
             let out = acc.at(i);
             out[0] += force;
