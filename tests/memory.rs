@@ -1,7 +1,8 @@
 //! Host memory of the engines' cheap queries and of `observe` (issue 9, item 8), measured by a counting global
 //! allocator (this test binary's own): the queries the end of a run makes (`loading`, `kernel_fallbacks`,
-//! `failures`, `passes`) must not build a host copy of the state; the cpu engine keeps no neighbour-loop
-//! scratch between steps, and its `observe` copies neither `Fdot` nor the kernels and releases `Q`, `q`;
+//! `failures`, `passes`) must not build a host copy of the state; the cpu engine's step after a step allocates
+//! nothing that stays, and its `observe` copies neither `Fdot` nor the kernels and releases `Q`, `q` and the
+//! passes' scratch;
 //! the failure history is spooled to the run directory.
 
 mod common;
@@ -79,24 +80,29 @@ fn queries_copy_no_state_and_observe_releases_the_scratch() {
     cpu.advance(1).unwrap();
     check_queries(&mut cpu, &scene, state);
 
-    // A step keeps no scratch: each neighbour loop's is its pass's own, allocated while the pass runs and
-    // freed at its end. The deformation pass sums into F and Fdot themselves (its scratch was 192 bytes a
-    // particle), so the step's peak is the force pass's: forces and F - I, 120 bytes a particle.
+    // The force and position passes' per-particle scratch (`H = F - I` 72 bytes, the force sums 48, the XSPH
+    // sums 24 and `rho` 8: 152 bytes a particle) is kept from step to step: allocated by the first step after
+    // an observe, which releases it, with `Q`, `q` (96 bytes a particle). A step after a step allocates
+    // nothing that stays, and only the blocks' row buffers while it runs. The deformation pass sums into F
+    // and Fdot themselves.
     drop(cpu.observe());
+    let before = LIVE.load(Relaxed);
     cpu.advance(1).unwrap();
+    let kept = LIVE.load(Relaxed) - before;
+    assert!(kept >= 248 * n && kept < 256 * n, "the first step after an observe should keep Q, q and the scratch, 248 bytes a particle ({n} particles), kept {kept} bytes");
     let before = LIVE.load(Relaxed);
     let (_, during) = peak_extra(|| cpu.advance(1).unwrap());
     assert_eq!(LIVE.load(Relaxed), before, "a step after a step allocates nothing that stays");
-    assert!(during >= 120 * n && during < 150 * n, "a step's scratch peak should be the force pass's 120 bytes a particle ({n} particles), was {during} bytes");
-    // observe copies neither Fdot nor the kernels, and releases Q, q (96 bytes a particle) while its copy
-    // lives: the heap grows by less than the copy.
+    assert!(during < 8 * n, "a step after a step should allocate only row buffers while it runs ({n} particles), was {during} bytes");
+    // observe copies neither Fdot nor the kernels, and releases Q, q and the scratch while its copy lives:
+    // the heap grows by less than the copy.
     let a1 = LIVE.load(Relaxed);
     let (st, peak) = peak_extra(|| cpu.observe());
     let grown = LIVE.load(Relaxed) as isize - a1 as isize;
     let copy = state_bytes(&st);
-    println!("cpu: {n} particles, a step's peak scratch {during} B, observation {copy} B, observe grew the heap by {grown} B (peak {peak} B)");
+    println!("cpu: {n} particles, kept across steps {kept} B, a step's peak {during} B, observation {copy} B, observe grew the heap by {grown} B (peak {peak} B)");
     assert!(st.fdot.is_empty() && st.kernel.is_empty(), "an observation carries no Fdot and no kernels");
-    assert!(grown <= (copy - 90 * n) as isize, "observe kept Q and q: the heap grew by {grown} bytes, the copy is {copy}");
+    assert!(grown <= copy as isize - 240 * n as isize, "observe kept Q, q or the scratch: the heap grew by {grown} bytes, the copy is {copy}");
     drop(st);
     // The next step forms Q, q and Fdot again.
     cpu.advance(1).unwrap();

@@ -73,6 +73,25 @@ pub struct CpuEngine {
     /// Per body: the loading state, and what the loading pass of this step gave the force pass.
     loading: Vec<BodyLoading>,
     body_load: Vec<BodyLoad>,
+    /// The passes' per-particle scratch, kept from step to step and released by an observe.
+    scratch: Scratch,
+}
+
+/// Per-particle scratch of the force and position passes, kept across steps. Allocated afresh in every
+/// step, the allocator handed its pages back to the system and faulted them in again: 7kv to 3 us (~650
+/// steps) took 256,300 minor page faults and 1.0-1.2 s of system time, 38,100 and 0.4-0.7 s with the scratch
+/// kept, and 7.4-10.3 s against 6.9-9.0 s (four interleaved rounds, 2 threads). An observe releases it, so
+/// that the host copy does not sit on top of it (55 MB at 366k).
+#[derive(Default)]
+struct Scratch {
+    /// `H = F - I` (the hourglass term).
+    h: Vec<Matrix3<f64>>,
+    /// The force loop's `[internal, stabilisation]` sums.
+    forces: Vec<[Vector3<f64>; 2]>,
+    /// The XSPH sums.
+    xsph: Vec<Vector3<f64>>,
+    /// `rho` (XSPH).
+    rho: Vec<f64>,
 }
 
 fn v3(a: &[f64; 3]) -> Vector3<f64> {
@@ -145,6 +164,7 @@ impl CpuEngine {
             failures: 0,
             loading: vec![],
             body_load: vec![BodyLoad::default(); scene.bodies.len()],
+            scratch: Scratch::default(),
             scene: scene.clone(),
         };
         // Fdot and F_off start at zero, which load reads from empty arrays: so F_off stays empty until a
@@ -390,9 +410,11 @@ impl Engine for CpuEngine {
     fn observe(&mut self) -> State {
         // Not copied: the kernels (derived from `active`) and `Fdot` (the next deformation pass forms it).
         // Released while the copy lives: `Q`, `q` (the next stress pass forms them; a force pass that comes
-        // first forms them from the stress). At 366k: 26 MB less in the copy, 35 MB less in the engine.
+        // first forms them from the stress) and the passes' scratch. At 366k: 26 MB less in the copy, 35 MB
+        // and 55 MB less in the engine.
         let kernel = std::mem::take(&mut self.kernel);
         (self.q_mat, self.q_vec) = Default::default();
+        self.scratch = Scratch::default();
         let st = self.host_copy(false);
         self.kernel = kernel;
         st

@@ -13,7 +13,7 @@ use super::lanes::{self, BlockLoop, L, LANES};
 use super::pairs::{Rows, Topology};
 use super::schedule::{Scatter, TO_I, TO_J};
 use super::stabilisation::Stabilisation;
-use super::{body_force, v3, CpuEngine, CHUNK};
+use super::{body_force, v3, CpuEngine, Scratch, CHUNK};
 use crate::physics::kinematics::{det_minus_one, GradientSums};
 use crate::scene::Scene;
 
@@ -202,16 +202,18 @@ impl CpuEngine {
         let (q_mat, q_vec, u, v) = (&self.q_mat, &self.q_vec, &self.u, &self.v);
         let stab = Stabilisation::of(sc, &self.youngs);
         // `H = F - I` per particle for the hourglass term.
-        let mut h = Vec::new();
+        let Scratch { h, forces, .. } = &mut self.scratch;
+        h.clear();
         if stab.on {
             h.par_extend(self.fd.par_iter().with_min_len(CHUNK).map(|fd| fd[0] - Matrix3::identity()));
         }
         // Per particle: the internal force and the stabilisation force, both per unit `V_i`.
-        let mut forces = vec![[Vector3::zeros(); 2]; sc.len()];
+        forces.clear();
+        forces.resize(sc.len(), [Vector3::zeros(); 2]);
         // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
         let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
-        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h: &h, stab: &stab, with_w };
-        self.half.run(&mut forces, |acc, block| lanes::run_block(&force_loop, acc, block));
+        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h, stab: &stab, with_w };
+        self.half.run(forces, |acc, block| lanes::run_block(&force_loop, acc, block));
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
         self.acc
@@ -251,20 +253,19 @@ impl CpuEngine {
     pub(super) fn position_pass(&mut self) {
         let sc = &*self.scene;
         let (dt, eps) = (self.dt, sc.numerics.xsph_eps);
-        let mut sums = Vec::new();
+        let Scratch { xsph: sums, rho, .. } = &mut self.scratch;
+        sums.clear();
         if eps > 0.0 {
             let topo = topology!(self);
             let (v, fd) = (&self.v, &self.fd);
-            let rho: Vec<f64> = (0..sc.len())
-                .into_par_iter()
-                .with_min_len(CHUNK)
-                .map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(fd[i][0] - Matrix3::identity()))))
-                .collect();
+            rho.clear();
+            rho.par_extend((0..sc.len()).into_par_iter().with_min_len(CHUNK).map(|i| sc.mat(i).density / (1.0 + det_minus_one(&(fd[i][0] - Matrix3::identity())))));
+            let rho = &*rho;
             sums.resize(sc.len(), Vector3::zeros());
             // Equal masses (`CpuEngine::uniform_mass`): the pair's two weights, `m_j / rho_ij Wt` in i's sum
             // and `m_i / rho_ij Wt` in j's, are one.
             let uniform_mass = self.uniform_mass;
-            self.half.run(&mut sums, |acc, block| {
+            self.half.run(sums, |acc, block| {
                 let mut rows = Rows::default();
                 for i in block {
                     let mut sum = Vector3::zeros();
