@@ -321,7 +321,8 @@ impl BlockLoop for ForceLoop<'_> {
         let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, with_w } = *self;
         let mut rows = Rows::default();
         // The row's stabilisation forces per unit `V_i V_j`, formed four pairs at a time before the pairs'
-        // internal forces are (two loops, so that neither's working set spills the other's registers).
+        // internal forces are: two loops a row, measured faster than one loop doing both (~14% of the pass,
+        // docs/speed-history.md).
         let mut stab_row: Vec<Vector3<f64>> = Vec::new();
         for i in block {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
