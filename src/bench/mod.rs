@@ -241,10 +241,6 @@ fn toggled(scene: &Scene, term: &str) -> (Scene, Pass, bool) {
     }
 }
 
-fn pass_name(p: Pass) -> String {
-    format!("{p:?}").to_lowercase()
-}
-
 /// One case on one engine: `steps` timed steps, then each pass `steps / 4` times, then the pair terms.
 /// Returns the row and its printed table.
 pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwidth: &mut Bandwidth) -> Result<(Row, String), String> {
@@ -280,7 +276,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     // The device memory of the steps (the passes timed alone below may add the gpu engine's `Fdot`).
     let device_bytes = engine.device_bytes().unwrap_or(0);
     let pass_ms: Vec<PassTime> =
-        [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: pass_name(p), ms: time_pass(&mut *engine, p, reps) }).collect();
+        [Pass::Kernel].into_iter().chain(STEP_PASSES).map(|p| PassTime { pass: p.name(), ms: time_pass(&mut *engine, p, reps) }).collect();
     let pass_device_ms = engine.pass_device_ms(reps).map(|t| t.into_iter().map(|(pass, ms)| PassTime { pass, ms }).collect());
     let peak_host_bytes = peak_rss().unwrap_or(0);
     // With --from, the toggled engines below time their pass at this case's state (after the timed steps;
@@ -293,7 +289,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
     let fused = engine.fuses_deformation_and_stress();
     drop(engine);
     let dispatch_cost = if dispatches.is_some() { Some(hardware::gpu_dispatch_cost(scene.len() as u32)?) } else { None };
-    let ms_of = |p: Pass| pass_ms.iter().find(|t| t.pass == pass_name(p)).map_or(0.0, |t| t.ms);
+    let ms_of = |p: Pass| pass_ms.iter().find(|t| t.pass == p.name()).map_or(0.0, |t| t.ms);
     let holder = |pass: &str| match pass {
         "xsph" => Pass::Position,
         "hourglass" | "viscosity" => Pass::Force,
@@ -312,7 +308,7 @@ pub fn throughput(cfg: &Config, kind: EngineKind, steps: u64, from: f64, bandwid
         }
         let (case_ms, other_ms) = (ms_of(pass), time_pass(&mut *e, pass, reps));
         let (pass_ms_on, pass_ms_off) = if on { (case_ms, other_ms) } else { (other_ms, case_ms) };
-        term_costs.push(TermCost { term: term.into(), pass: pass_name(pass), on_in_case: on, pass_ms_on, pass_ms_off, saves_ms_per_step: pass_ms_on - pass_ms_off });
+        term_costs.push(TermCost { term: term.into(), pass: pass.name(), on_in_case: on, pass_ms_on, pass_ms_off, saves_ms_per_step: pass_ms_on - pass_ms_off });
     }
     let bytes = traffic::bytes_per_particle_step(&scene, name, &plan, fused);
     let copy = bandwidth.of(name)?;

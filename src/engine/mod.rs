@@ -40,6 +40,13 @@ pub enum Pass {
     Position,
 }
 
+impl Pass {
+    /// The pass's name in bench.json and the bench's table (`deformation`, ...).
+    pub fn name(self) -> String {
+        format!("{self:?}").to_lowercase()
+    }
+}
+
 pub const STEP_PASSES: [Pass; 6] = [Pass::Loading, Pass::Deformation, Pass::Stress, Pass::Fracture, Pass::Force, Pass::Position];
 
 /// The setting of environment variable `name`: `None` where it is not set, else its value as `parse` reads

@@ -60,7 +60,7 @@ impl GpuEngine {
                         ticks[q + 1].saturating_sub(ticks[q])
                     })
                     .sum();
-                let name = if fused && pass == Pass::Deformation { "deformation+stress".to_string() } else { format!("{pass:?}").to_lowercase() };
+                let name = if fused && pass == Pass::Deformation { "deformation+stress".to_string() } else { pass.name() };
                 (name, total as f64 * ns_per_tick * 1e-6 / f64::from(steps))
             })
             .collect();
