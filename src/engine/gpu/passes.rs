@@ -248,15 +248,15 @@ impl StressPass {
     }
 }
 
-/// The deformation and stress passes of a step in one dispatch (issue 9): `deformation_stress.wgsl`,
-/// `Buffers::threads_per_particle` threads a particle. `Fdot` stays in the thread that forms it, so a step
+/// The deformation and stress passes of a step in one dispatch (issue 9): `deformation_stress.wgsl`, one
+/// thread a particle. `Fdot` stays in the thread that forms it, so a step
 /// neither writes nor reads it back (nor reads `H` and the kernel rows again), and has a dispatch less; in
 /// a scene with currents it also does the loading pass's Joule heating ([`LoadingPass::record_in_step`]),
 /// one more dispatch less.
 /// Used only where the adapter binds [`Self::STORAGE_BUFFERS`] storage buffers a stage (Vulkan adapters
 /// bind 32 or more; wgpu's GL backend 16) and the pair loops run one thread a particle ([`Self::used`]):
 /// elsewhere a step records the two passes, which also run alone (`Engine::run_pass`).
-pub struct DeformationStressPass(Program, u32);
+pub struct DeformationStressPass(Program);
 
 impl DeformationStressPass {
     pub const FILE: &'static str = "deformation_stress.wgsl";
@@ -276,7 +276,9 @@ impl DeformationStressPass {
         Self::fits(limits) && threads_per_particle == 1
     }
 
+    /// Built only where [`Self::used`]: with one thread a particle.
     pub fn new(device: &wgpu::Device, b: &Buffers) -> Self {
+        assert_eq!(b.threads_per_particle, 1, "the fused deformation and stress pass runs one thread a particle");
         DeformationStressPass(Program::new(
             device,
             b,
@@ -303,11 +305,11 @@ impl DeformationStressPass {
                 (ReadWrite, &b.counters),
                 (Uniform, &b.body_forces),
             ],
-        ), b.threads_per_particle)
+        ))
     }
 
     pub fn record(&self, cp: &mut wgpu::ComputePass<'_>, n: u32) {
-        self.0.dispatch(cp, 0, n * self.1);
+        self.0.dispatch(cp, 0, n);
     }
 }
 
