@@ -67,17 +67,15 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
     assert_eq!(one.rows, two.rows, "series.csv differs between 1 and 2 threads");
 }
 
-/// The force loop's stabilisation terms (hourglass and viscosity), four pairs at a time, and the
-/// deformation sums are compiled for AVX2 and FMA where the CPU has both and for the baseline (SSE2)
-/// otherwise; both do the same IEEE operations (the deformation sums' fused multiply-adds are one FMA
-/// instruction in the first and libm's exactly rounded `fma` in the second), so the state after 30 steps of
-/// the stabilised scripted-failure bar, with viscosity, is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while it is forced: the same
-/// results, by what this checks.)
-#[test]
-fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
-    let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2", "bar.length=\"6 mm\""];
-    let (scene, st, _) = common::scripted_failure_with(2, &sets);
-    assert!(scene.numerics.hourglass > 0.0 && scene.numerics.viscosity_on(), "the check needs both terms on");
+/// The force loop's stabilisation terms, four pairs at a time (hourglass and viscosity) or, with the
+/// hourglass term alone, one pair at a time in AVX2 registers, and the deformation sums are compiled for
+/// AVX2 and FMA where the CPU has both and for the baseline (SSE2) otherwise; both do the same IEEE
+/// operations (the deformation sums' fused multiply-adds are one FMA instruction in the first and libm's
+/// exactly rounded `fma` in the second), so the state after 30 steps of the stabilised scripted-failure
+/// bar is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while
+/// it is forced: the same results, by what this checks.) Returns the AVX2 run's state.
+fn avx2_against_baseline(sets: &[&str]) -> State {
+    let (scene, st, _) = common::scripted_failure_with(2, sets);
     let run = |baseline: bool| -> State {
         ringsph::engine::cpu::use_baseline_simd(baseline);
         let mut e = CpuEngine::new(scene.clone());
@@ -93,8 +91,30 @@ fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
     #[cfg(target_arch = "x86_64")]
     println!("AVX2 and FMA on this CPU: {} (without them both runs take the baseline)", std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"));
     assert!(avx2.u.iter().any(|u| u != &[0.0; 3]));
+    assert!(avx2.active.iter().any(|&w| w != u32::MAX), "the failed slabs should have taken pairs out");
     assert_eq!(avx2.active, baseline.active);
     assert_eq!((&avx2.u, &avx2.v, &avx2.acc, &avx2.f), (&baseline.u, &baseline.v, &baseline.acc, &baseline.f));
     assert_eq!((&avx2.s, &avx2.p, &avx2.ep, &avx2.d), (&baseline.s, &baseline.p, &baseline.ep, &baseline.d));
     assert_eq!((&avx2.wext, &avx2.wstab), (&baseline.wext, &baseline.wstab));
+    avx2
+}
+
+/// With the viscosity on: the four-lane stabilisation forces.
+#[test]
+fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
+    let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2", "bar.length=\"6 mm\""];
+    let scene = common::scripted_failure_with(2, &sets).0;
+    assert!(scene.numerics.hourglass > 0.0 && scene.numerics.viscosity_on(), "the check needs both terms on");
+    avx2_against_baseline(&sets);
+}
+
+/// With the hourglass term alone (the shipped numerics) and no kernel fallback (no `q = P c` term): the
+/// force loop's one-pair-at-a-time AVX2 rows against the baseline's four lanes.
+#[test]
+fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops_with_the_hourglass_alone() {
+    let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""];
+    let scene = common::scripted_failure_with(2, &sets).0;
+    assert!(scene.numerics.hourglass > 0.0 && !scene.numerics.viscosity_on(), "the check needs the hourglass term alone");
+    let st = avx2_against_baseline(&sets);
+    assert!(st.kernel.iter().all(|k| k.c == nalgebra::Vector3::zeros()), "a kernel fallback: the force loop takes its lanes, not the rows this checks");
 }

@@ -9,6 +9,13 @@
 //! arithmetic is the scalar code's, operation for operation and in the same order (nalgebra's: `m * v` row
 //! by row as `(m0 v0 + m1 v1) + m2 v2`, `a.dot(b)` as `(a0 b0 + a1 b1) + a2 b2`), so results are
 //! bit-identical to computing one pair at a time (tests below).
+//!
+//! With the hourglass term alone (the shipped numerics) on a CPU with AVX2, the force loop forms it one
+//! pair at a time instead ([`avx`]: a pair's 3-vectors in one AVX2 register each), where the lanes spend
+//! most of their instructions moving each neighbour's 15 numbers (`x0`, `u`, `H`) into four lanes and
+//! checking their indices: the loop is ~160 instructions a pair for the internal and hourglass forces
+//! together, where the lanes took ~140 for the hourglass force and the scalar loop ~60 for the internal one
+//! (`perf annotate` of the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order.
 
 use std::ops::{Add, Div, Mul, Neg, Range, Sub};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -190,6 +197,62 @@ pub(super) fn lane(a: &V, k: usize) -> Vector3<f64> {
     Vector3::new(a[0].0[k], a[1].0[k], a[2].0[k])
 }
 
+/// One pair's 3-vectors and 3x3 matrices in AVX2 registers: a vector in lanes 0-2 (x, y, z) of one
+/// register, lane 3 unused; a matrix as its three columns. The same IEEE operations in nalgebra's order.
+/// Safety (all): the CPU has AVX2; every pointer is valid for the reads (and writes) named.
+#[cfg(target_arch = "x86_64")]
+pub(super) mod avx {
+    use std::arch::x86_64::*;
+
+    /// The three `f64` at `p` into lanes 0-2, lane 3 zero; reads nothing beyond them.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) unsafe fn load3(p: *const f64) -> __m256d {
+        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(p)), _mm_load_sd(p.add(2)))
+    }
+
+    /// Lanes 0-2 of `a` to the three `f64` at `p`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) unsafe fn store3(p: *mut f64, a: __m256d) {
+        _mm_storeu_pd(p, _mm256_castpd256_pd128(a));
+        _mm_store_sd(p.add(2), _mm256_extractf128_pd::<1>(a));
+    }
+
+    /// `(a0 + a1) + a2`: nalgebra's `dot` of 3-vectors from their products `a`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) fn sum3(a: __m256d) -> f64 {
+        let lo = _mm256_castpd256_pd128(a);
+        _mm_cvtsd_f64(_mm_add_sd(_mm_add_sd(lo, _mm_unpackhi_pd(lo, lo)), _mm256_extractf128_pd::<1>(a)))
+    }
+
+    /// The columns of the column-major 3x3 matrix at `a` (nine `f64`).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) unsafe fn load_columns(a: *const f64) -> [__m256d; 3] {
+        [load3(a), load3(a.add(3)), load3(a.add(6))]
+    }
+
+    /// The columns of `A + B`, with `a` the columns of `A` and `b` the column-major 3x3 matrix `B` (nine
+    /// `f64`; its last column is read from element 5 on, so that nothing past it is read).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) unsafe fn add_columns(a: &[__m256d; 3], b: *const f64) -> [__m256d; 3] {
+        let last = _mm256_permute4x64_pd::<0b11_11_10_01>(_mm256_loadu_pd(b.add(5)));
+        [_mm256_add_pd(a[0], _mm256_loadu_pd(b)), _mm256_add_pd(a[1], _mm256_loadu_pd(b.add(3))), _mm256_add_pd(a[2], last)]
+    }
+
+    /// `m * v` as nalgebra forms it: row `r` is `(m[r,0] v0 + m[r,1] v1) + m[r,2] v2`, here a column at a
+    /// time.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) fn mat_vec(m: &[__m256d; 3], v: __m256d) -> __m256d {
+        let (v0, v1, v2) = (_mm256_permute4x64_pd::<0b00_00_00_00>(v), _mm256_permute4x64_pd::<0b01_01_01_01>(v), _mm256_permute4x64_pd::<0b10_10_10_10>(v));
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m[0], v0), _mm256_mul_pd(m[1], v1)), _mm256_mul_pd(m[2], v2))
+    }
+}
+
 /// A neighbour loop's work on one block of the schedule ([`HalfPairs::run`](super::schedule::HalfPairs::run)),
 /// run by [`run_block`]. Implementations mark `block` `#[inline(always)]`, so that it is compiled into
 /// each of `run_block`'s variants.
@@ -202,6 +265,15 @@ pub(super) trait BlockLoop {
 /// ([`use_baseline_simd`](super::use_baseline_simd)).
 pub(super) static BASELINE: AtomicBool = AtomicBool::new(false);
 
+/// Whether the loops take their AVX2 and FMA code: the CPU has both and [`BASELINE`] is not set.
+#[inline]
+pub(super) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return !BASELINE.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Runs `l.block` compiled for AVX2 and FMA where the CPU has both (four lanes a register; x86-64's
 /// baseline, SSE2, has two), else as compiled for the baseline. The same IEEE operations run either way, so
 /// results do not depend on which variant runs: the compiler fuses no multiply and add by itself (Rust does
@@ -209,13 +281,13 @@ pub(super) static BASELINE: AtomicBool = AtomicBool::new(false);
 /// is rounded once in both variants (the FMA instruction here, libm's `fma` in the baseline).
 pub(super) fn run_block<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
     #[cfg(target_arch = "x86_64")]
-    if !BASELINE.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if avx2() {
         #[target_feature(enable = "avx2,fma")]
-        unsafe fn avx2<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
+        unsafe fn avx2_block<T: BlockLoop>(l: &T, acc: &mut Scatter<T::Acc>, block: Range<usize>) {
             l.block(acc, block)
         }
         // SAFETY: the CPU has AVX2 (checked at run time).
-        return unsafe { avx2(l, acc, block) };
+        return unsafe { avx2_block(l, acc, block) };
     }
     l.block(acc, block)
 }

@@ -322,7 +322,8 @@ impl BlockLoop for ForceLoop<'_> {
         let mut rows = Rows::default();
         // The row's stabilisation forces per unit `V_i V_j`, formed four pairs at a time before the pairs'
         // internal forces are: two loops a row, measured faster than one loop doing both (~14% of the pass,
-        // docs/speed-history.md).
+        // docs/speed-history.md). With the hourglass term alone on a CPU with AVX2 (the shipped numerics),
+        // `row_avx2` takes the row instead, one pair at a time in one loop (~15% of the pass faster again).
         let mut stab_row: Vec<Vector3<f64>> = Vec::new();
         for i in block {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
@@ -330,6 +331,13 @@ impl BlockLoop for ForceLoop<'_> {
             let row = topo.row_slices(i, &mut rows);
             let len = row.j.len();
             stab_row.clear();
+            #[cfg(target_arch = "x86_64")]
+            if stab.hourglass_alone() && !with_w && lanes::avx2() {
+                let ri = stab.row(sc, topo, u, v, h, i);
+                // SAFETY: the CPU has AVX2 and FMA (`lanes::avx2`).
+                unsafe { self.row_avx2(acc, i, &row, &ri) };
+                continue;
+            }
             if stab.on {
                 let ri = stab.row(sc, topo, u, v, h, i);
                 // The row's half pairs four at a time; a short last batch repeats its last pair in the
@@ -370,6 +378,57 @@ impl BlockLoop for ForceLoop<'_> {
             out[0] += force;
             out[1] += fstab;
         }
+    }
+}
+
+impl ForceLoop<'_> {
+    /// One row of [`ForceLoop::block`] with the hourglass term alone on and no `q = P c` term (the
+    /// shipped numerics), one pair at a time in AVX2 registers ([`Stabilisation::hourglass_avx2`],
+    /// `lanes::avx`): the internal and hourglass forces of each pair formed and added in one loop, with the
+    /// same IEEE operations in the same order as the two loops of `block`, so the same bits (the bit-identity
+    /// tests of `tests/threads.rs` compare this path against the baseline's lanes).
+    ///
+    /// Safety: the CPU has AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn row_avx2(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, i: usize, row: &super::pairs::RowSlices, ri: &super::stabilisation::Row) {
+        use lanes::avx::{add_columns, load3, load_columns, mat_vec, store3};
+        use std::arch::x86_64::*;
+        // The slices in locals, the lower particle's values in registers (`hourglass_row`): read through
+        // `self`, they were read again every pair (the scatters might have written them).
+        let ForceLoop { sc, q_mat, u, h, stab, .. } = *self;
+        let (x0, volume) = (&sc.x0[..], &sc.volume[..]);
+        let n = sc.len();
+        assert!(q_mat.len() == n && u.len() == n && h.len() == n && volume.len() == n && x0.len() == n, "row_avx2: one entry a particle");
+        assert!(row.j.len() == row.a.len() && row.j.len() == row.w.len() && row.j.len() == row.g.len(), "row_avx2: one entry a pair");
+        assert!(row.j.iter().all(|&j| (j as usize) < n), "row_avx2: a neighbour outside the scene");
+        let voli = _mm256_set1_pd(volume[i]);
+        let qi = load_columns(q_mat[i].as_ptr());
+        let hr = stab.hourglass_row(ri);
+        let (mut force, mut fstab) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        for k in 0..row.j.len() {
+            // SAFETY (all reads): `k` is inside the row's slices and `j < n` inside the particles' (above).
+            let (j, a) = (*row.j.get_unchecked(k) as usize, *row.a.get_unchecked(k));
+            if a == 0 {
+                continue;
+            }
+            let s = stab.hourglass_avx2(sc, x0, u, h, &hr, j, *row.w.get_unchecked(k));
+            // The internal force `(Q_i + Q_j) gradWt_ij`; the term of `(j, i)` is `-t`.
+            let t = mat_vec(&add_columns(&qi, q_mat.as_ptr().add(j).cast()), load3(row.g.get_unchecked(k).as_ptr()));
+            if a & TO_I != 0 {
+                let volj = _mm256_set1_pd(*volume.get_unchecked(j));
+                force = _mm256_add_pd(force, _mm256_mul_pd(t, volj));
+                fstab = _mm256_add_pd(fstab, _mm256_mul_pd(s, volj));
+            }
+            if a & TO_J != 0 {
+                let out = acc.at(j).as_mut_ptr().cast::<f64>();
+                store3(out, _mm256_sub_pd(load3(out), _mm256_mul_pd(t, voli)));
+                store3(out.add(3), _mm256_sub_pd(load3(out.add(3)), _mm256_mul_pd(s, voli)));
+            }
+        }
+        let out = acc.at(i).as_mut_ptr().cast::<f64>();
+        store3(out, _mm256_add_pd(load3(out), force));
+        store3(out.add(3), _mm256_add_pd(load3(out.add(3)), fstab));
     }
 }
 

@@ -101,6 +101,77 @@ impl<'a> Stabilisation<'a> {
     }
 }
 
+impl Stabilisation<'_> {
+    /// Whether the hourglass term is the only stabilisation term on (the shipped numerics): then the force
+    /// loop forms it with [`Stabilisation::hourglass_avx2`] where the CPU has AVX2.
+    pub(super) fn hourglass_alone(&self) -> bool {
+        self.hourglass > 0.0 && self.viscosity == [0.0, 0.0]
+    }
+
+    /// What [`Stabilisation::hourglass_avx2`] takes of the lower particle `i` and of the constants, formed
+    /// once a row from its [`Stabilisation::row`] `ri`: held in locals, the compiler keeps them in
+    /// registers across the row (read through references, it read them again every pair, since the row's
+    /// scatters might have written them).
+    ///
+    /// Safety: the CPU has AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn hourglass_row(&self, ri: &Row) -> HourglassRow {
+        use lanes::avx::{load3, load_columns};
+        HourglassRow {
+            h: load_columns(ri.h.as_ptr()),
+            x: load3(ri.x.as_ptr()),
+            u: load3(ri.u.as_ptr()),
+            half_alpha: 0.5 * self.hourglass,
+            youngs: ri.youngs,
+            same_youngs: self.same_youngs,
+        }
+    }
+
+    /// The hourglass force on `i` from the half pair `(i, j)` per unit `V_i V_j`, in lanes 0-2 (x, y, z) of
+    /// one AVX2 register: what [`Stabilisation::forces`] gives with the viscosity off, `0 + hourglass_pair`,
+    /// for one pair, with the pair's 3-vectors in one register each, where `forces` takes four pairs a
+    /// lane each and spends most of its instructions moving each neighbour's 15 numbers into the lanes
+    /// (docs/speed-history.md, 2026-12-21). The same IEEE operations in the same order, so the same bits
+    /// (tests below); no fused multiply-add. `r` is [`Stabilisation::hourglass_row`] of `i`, `w` the
+    /// pair's `Wt_ij`; `x0`, `u` and `h` the particles' reference positions, displacements and `H`.
+    ///
+    /// Safety: the CPU has AVX2 and FMA; `j` is an index of `x0`, `u` and `h`.
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn hourglass_avx2(&self, sc: &Scene, x0: &[[f64; 3]], u: &[Vector3<f64>], h: &[Matrix3<f64>], r: &HourglassRow, j: usize, w: f64) -> std::arch::x86_64::__m256d {
+        use lanes::avx::{add_columns, load3, mat_vec, sum3};
+        use std::arch::x86_64::*;
+        let xij0 = _mm256_sub_pd(load3(x0.as_ptr().add(j).cast()), r.x);
+        let du = _mm256_sub_pd(load3(u.as_ptr().add(j).cast()), r.u);
+        let xij = _mm256_add_pd(xij0, du);
+        let hsum = add_columns(&r.h, h.as_ptr().add(j).cast());
+        // `du * 2` is `du + du` exactly.
+        let dev = _mm256_sub_pd(mat_vec(&hsum, xij0), _mm256_add_pd(du, du));
+        let dot = sum3(_mm256_mul_pd(dev, xij));
+        let (r0, r1) = (0.0 + sum3(_mm256_mul_pd(xij0, xij0)), 0.0 + sum3(_mm256_mul_pd(xij, xij)));
+        let e = if r.same_youngs { r.youngs } else { 0.5 * (r.youngs + self.youngs[sc.material[j] as usize]) };
+        let k = r.half_alpha * w * e * dot / (r0 * r1);
+        // `0 + (-x_ij) k`, which is `0 - x_ij k` exactly (a zero lane gives +0 either way).
+        _mm256_sub_pd(_mm256_setzero_pd(), _mm256_mul_pd(xij, _mm256_set1_pd(k)))
+    }
+}
+
+/// [`Stabilisation::hourglass_row`]: the lower particle's `H` (its columns), `X` and `u` in registers,
+/// `0.5 alpha`, its Young's modulus and whether every material shares it.
+#[cfg(target_arch = "x86_64")]
+pub(super) struct HourglassRow {
+    h: [std::arch::x86_64::__m256d; 3],
+    x: std::arch::x86_64::__m256d,
+    u: std::arch::x86_64::__m256d,
+    half_alpha: f64,
+    youngs: f64,
+    same_youngs: bool,
+}
+
 /// The lower particle's part of a stabilisation pair term, read once per row ([`Stabilisation::row`]).
 pub(super) struct Row {
     x: Vector3<f64>,
@@ -117,7 +188,8 @@ mod tests {
     use super::*;
     use crate::physics::stabilisation::{hourglass_pair, viscosity_pair};
 
-    /// The four-lane stabilisation force is `0 + hourglass_pair + viscosity_pair` of each lane's pair, bit for
+    /// The four-lane stabilisation force (and, with the hourglass alone on AVX2, the one-pair-at-a-time
+    /// `hourglass_avx2`) is `0 + hourglass_pair + viscosity_pair` of each lane's pair, bit for
     /// bit (the scalar loop's `0 + hourglass`, then `+= viscosity`, zero for pairs not approaching), on a bar
     /// with displacements, velocities and displacement gradients of mixed magnitudes: each term alone and
     /// both, with the materials' shared constants and with a defect of its own stiffness and density (the
@@ -125,7 +197,7 @@ mod tests {
     #[test]
     fn stabilisation_lanes_are_the_pair_functions_bit_for_bit() {
         let wobble = |i: usize, c: usize| ((i * 7 + c * 13) as f64 * 0.37).sin() * 10f64.powi((i + c) as i32 % 5 - 6);
-        let (mut checked, mut mixed, mut approaching) = (0, 0, 0);
+        let (mut checked, mut mixed, mut approaching, mut one_at_a_time) = (0, 0, 0, 0);
         for (hourglass, viscosity) in [("0.3", "0"), ("0", "1"), ("0.3", "1")] {
             let set = [format!("numerics.hourglass={hourglass}"), format!("numerics.viscosity_alpha={viscosity}"), format!("numerics.viscosity_beta={viscosity}")];
             let shipped_scene = crate::config::Config::shipped("bar-5k", &set).unwrap().build_scene();
@@ -175,6 +247,16 @@ mod tests {
                                 want += f;
                             }
                             assert_eq!(lanes::lane(&got, k).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j}), hourglass {hourglass}, viscosity {viscosity}");
+                            #[cfg(target_arch = "x86_64")]
+                            if stab.hourglass_alone() && lanes::avx2() {
+                                // SAFETY: AVX2 and FMA are there; j is a particle of the scene, u and h hold one entry each.
+                                let one = unsafe { stab.hourglass_avx2(sc, &sc.x0, &u, &h, &stab.hourglass_row(&ri), j, w.0[k]) };
+                                let mut lanes3 = [0.0; 4];
+                                // SAFETY: four f64 written to an array of four.
+                                unsafe { std::arch::x86_64::_mm256_storeu_pd(lanes3.as_mut_ptr(), one) };
+                                assert_eq!(Vector3::new(lanes3[0], lanes3[1], lanes3[2]).map(f64::to_bits), want.map(f64::to_bits), "pair ({i}, {j}) one at a time");
+                                one_at_a_time += 1;
+                            }
                             checked += 1;
                             mixed += usize::from(sc.material[i] != sc.material[j]);
                         }
@@ -183,6 +265,7 @@ mod tests {
             }
         }
         assert!(checked > 6000 && mixed > 0 && approaching > 1000, "{checked} pairs checked, {mixed} of them across the defect's edge, {approaching} approaching");
-        println!("{checked} pairs checked, {mixed} of them across the defect's edge, {approaching} with a viscous force");
+        assert!(one_at_a_time > 1000 || !lanes::avx2(), "{one_at_a_time} pairs checked one at a time");
+        println!("{checked} pairs checked, {mixed} of them across the defect's edge, {approaching} with a viscous force, {one_at_a_time} also one at a time (AVX2)");
     }
 }
