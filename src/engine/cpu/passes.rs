@@ -265,9 +265,16 @@ impl CpuEngine {
             // Equal masses (`CpuEngine::uniform_mass`): the pair's two weights, `m_j / rho_ij Wt` in i's sum
             // and `m_i / rho_ij Wt` in j's, are one.
             let uniform_mass = self.uniform_mass;
+            let rows_avx2 = uniform_mass && lanes::avx2();
             self.half.run(sums, |acc, block| {
                 let mut rows = Rows::default();
                 for i in block {
+                    #[cfg(target_arch = "x86_64")]
+                    if rows_avx2 {
+                        // SAFETY: the CPU has AVX2 and FMA (`lanes::avx2`).
+                        unsafe { xsph_row_avx2(acc, i, &topo.row_slices(i, &mut rows), v, rho, sc.mass[i]) };
+                        continue;
+                    }
                     let mut sum = Vector3::zeros();
                     let (vi, rhoi, mi) = (v[i], rho[i], sc.mass[i]);
                     for p in topo.half_pairs(i, &mut rows) {
@@ -294,6 +301,44 @@ impl CpuEngine {
             *u += vhat * dt;
         });
     }
+}
+
+/// One row of the position pass's XSPH loop with equal masses, one pair at a time in AVX2 registers
+/// (`lanes::avx`): the same IEEE operations in the same order as the loop's, so the same bits (the
+/// bit-identity tests of `tests/threads.rs`), in ~35 instructions a pair where the loop compiled for the
+/// baseline took ~60 (perf annotate of the 7kv ring, 2026-12-21). `mi` is every particle's mass.
+///
+/// Safety: the CPU has AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn xsph_row_avx2(acc: &mut Scatter<Vector3<f64>>, i: usize, row: &super::pairs::RowSlices, v: &[Vector3<f64>], rho: &[f64], mi: f64) {
+    use lanes::avx::{load3, store3};
+    use std::arch::x86_64::*;
+    let n = v.len();
+    assert!(rho.len() == n && row.j.len() == row.a.len() && row.j.len() == row.w.len(), "xsph_row_avx2: one entry a particle and a pair");
+    assert!(row.j.iter().all(|&j| (j as usize) < n), "xsph_row_avx2: a neighbour outside the scene");
+    let (vi, rhoi) = (load3(v[i].as_ptr()), rho[i]);
+    let mut sum = _mm256_setzero_pd();
+    for k in 0..row.j.len() {
+        // SAFETY (all reads): `k` is inside the row's slices and `j < n` inside the particles' (above).
+        let (j, a) = (*row.j.get_unchecked(k) as usize, *row.a.get_unchecked(k));
+        if a == 0 {
+            continue;
+        }
+        let dv = _mm256_sub_pd(load3(v.as_ptr().add(j).cast()), vi);
+        let rho_ij = 0.5 * (rhoi + *rho.get_unchecked(j));
+        // `m_i / rho_ij Wt`, the pair's weight in both sums (equal masses).
+        let d = _mm256_mul_pd(dv, _mm256_set1_pd(mi / rho_ij * *row.w.get_unchecked(k)));
+        if a & TO_I != 0 {
+            sum = _mm256_add_pd(sum, d);
+        }
+        if a & TO_J != 0 {
+            let out = acc.at(j).as_mut_ptr();
+            store3(out, _mm256_sub_pd(load3(out), d));
+        }
+    }
+    let out = acc.at(i).as_mut_ptr();
+    store3(out, _mm256_add_pd(load3(out), sum));
 }
 
 /// The force loop's pair terms (SPEC §3, §12) on one block of the schedule, four half pairs at a time
