@@ -305,8 +305,8 @@ impl CpuEngine {
 
 /// One row of the position pass's XSPH loop with equal masses, one pair at a time in AVX2 registers
 /// (`lanes::avx`): the same IEEE operations in the same order as the loop's, so the same bits (the
-/// bit-identity tests of `tests/threads.rs`), in ~35 instructions a pair where the loop compiled for the
-/// baseline took ~60 (perf annotate of the 7kv ring, 2026-12-21). `mi` is every particle's mass.
+/// bit-identity tests of `tests/threads.rs`): ~40 instructions a pair (`objdump`, 2026-12-21), and the
+/// position pass ~8% faster on the 7kv ring (docs/speed-history.md). `mi` is every particle's mass.
 ///
 /// Safety: the CPU has AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
