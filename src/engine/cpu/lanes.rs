@@ -13,9 +13,10 @@
 //! With the hourglass term alone (the shipped numerics) on a CPU with AVX2, the force loop forms it one
 //! pair at a time instead ([`avx`]: a pair's 3-vectors in one AVX2 register each), where the lanes spend
 //! most of their instructions moving each neighbour's 15 numbers (`x0`, `u`, `H`) into four lanes and
-//! checking their indices: the loop is ~160 instructions a pair for the internal and hourglass forces
+//! checking their indices: the loop is ~120 instructions a pair for the internal and hourglass forces
 //! together, where the lanes took ~140 for the hourglass force and the scalar loop ~60 for the internal one
-//! (`perf annotate` of the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order.
+//! (`perf annotate` of the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order. The
+//! XSPH loop with equal masses takes its rows the same way (`passes.rs`, ~40 instructions a pair).
 
 use std::ops::{Add, Div, Mul, Neg, Range, Sub};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -368,7 +368,7 @@ impl BlockLoop for ForceLoop<'_> {
         // The row's stabilisation forces per unit `V_i V_j`, formed four pairs at a time before the pairs'
         // internal forces are: two loops a row, measured faster than one loop doing both (~14% of the pass,
         // docs/speed-history.md). With the hourglass term alone on a CPU with AVX2 (the shipped numerics),
-        // `row_avx2` takes the row instead, one pair at a time in one loop (~15% of the pass faster again).
+        // `row_avx2` takes the row instead, one pair at a time in one loop (the pass ~22% faster again on 7kv).
         let mut stab_row: Vec<Vector3<f64>> = Vec::new();
         for i in block {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
