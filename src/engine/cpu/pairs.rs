@@ -167,6 +167,16 @@ pub(super) struct RowSlices<'s> {
     pub(super) g: &'s [Vector3<f64>],
 }
 
+impl RowSlices<'_> {
+    /// Asserts what the AVX2 rows' unchecked reads (`passes.rs`) rely on: one entry a pair in each slice,
+    /// and every neighbour an index below `n`, the number of particles.
+    pub(super) fn assert_within(&self, n: usize) {
+        let len = self.j.len();
+        assert!(self.a.len() == len && self.w.len() == len && self.g.len() == len, "a row's slices: one entry a pair");
+        assert!(self.j.iter().all(|&j| (j as usize) < n), "a row's neighbour outside the scene's {n} particles");
+    }
+}
+
 /// One particle's half pairs with their kernel values, reused across particles by each block (evaluating
 /// a whole row at once lets the kernel arithmetic vectorise).
 #[derive(Default)]

@@ -212,7 +212,8 @@ impl CpuEngine {
         forces.resize(sc.len(), [Vector3::zeros(); 2]);
         // `q = P c` is zero wherever the corrected kernel did not fall back: its term is then skipped.
         let with_w = q_vec.iter().any(|q| *q != Vector3::zeros());
-        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h, stab: &stab, with_w };
+        let rows_avx2 = stab.hourglass_alone() && !with_w && lanes::avx2();
+        let force_loop = ForceLoop { topo: &topo, sc, q_mat, q_vec, u, v, h, stab: &stab, with_w, rows_avx2 };
         self.half.run(forces, |acc, block| lanes::run_block(&force_loop, acc, block));
         let loaded = sc.loading.is_some();
         let body_load = &self.body_load;
@@ -315,8 +316,8 @@ unsafe fn xsph_row_avx2(acc: &mut Scatter<Vector3<f64>>, i: usize, row: &super::
     use lanes::avx::{load3, store3};
     use std::arch::x86_64::*;
     let n = v.len();
-    assert!(rho.len() == n && row.j.len() == row.a.len() && row.j.len() == row.w.len(), "xsph_row_avx2: one entry a particle and a pair");
-    assert!(row.j.iter().all(|&j| (j as usize) < n), "xsph_row_avx2: a neighbour outside the scene");
+    assert!(rho.len() == n, "xsph_row_avx2: one entry a particle");
+    row.assert_within(n);
     let (vi, rhoi) = (load3(v[i].as_ptr()), rho[i]);
     let mut sum = _mm256_setzero_pd();
     for k in 0..row.j.len() {
@@ -355,6 +356,8 @@ struct ForceLoop<'a> {
     stab: &'a Stabilisation<'a>,
     /// With the `q = P c` term (some particle's kernel fell back).
     with_w: bool,
+    /// Rows by [`ForceLoop::row_avx2`]: the hourglass term alone, no `q = P c` term, AVX2 and FMA.
+    rows_avx2: bool,
 }
 
 impl BlockLoop for ForceLoop<'_> {
@@ -363,7 +366,7 @@ impl BlockLoop for ForceLoop<'_> {
 
     #[inline(always)]
     fn block(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, block: Range<usize>) {
-        let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, with_w } = *self;
+        let ForceLoop { topo, sc, q_mat, q_vec, u, v, h, stab, with_w, rows_avx2 } = *self;
         let mut rows = Rows::default();
         // The row's stabilisation forces per unit `V_i V_j`, formed four pairs at a time before the pairs'
         // internal forces are: two loops a row, measured faster than one loop doing both (~14% of the pass,
@@ -374,15 +377,15 @@ impl BlockLoop for ForceLoop<'_> {
             let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
             let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
             let row = topo.row_slices(i, &mut rows);
-            let len = row.j.len();
-            stab_row.clear();
             #[cfg(target_arch = "x86_64")]
-            if stab.hourglass_alone() && !with_w && lanes::avx2() {
+            if rows_avx2 {
                 let ri = stab.row(sc, topo, u, v, h, i);
-                // SAFETY: the CPU has AVX2 and FMA (`lanes::avx2`).
+                // SAFETY: the CPU has AVX2 and FMA (`rows_avx2`, `lanes::avx2`).
                 unsafe { self.row_avx2(acc, i, &row, &ri) };
                 continue;
             }
+            let len = row.j.len();
+            stab_row.clear();
             if stab.on {
                 let ri = stab.row(sc, topo, u, v, h, i);
                 // The row's half pairs four at a time; a short last batch repeats its last pair in the
@@ -445,8 +448,7 @@ impl ForceLoop<'_> {
         let (x0, volume) = (&sc.x0[..], &sc.volume[..]);
         let n = sc.len();
         assert!(q_mat.len() == n && u.len() == n && h.len() == n && volume.len() == n && x0.len() == n, "row_avx2: one entry a particle");
-        assert!(row.j.len() == row.a.len() && row.j.len() == row.w.len() && row.j.len() == row.g.len(), "row_avx2: one entry a pair");
-        assert!(row.j.iter().all(|&j| (j as usize) < n), "row_avx2: a neighbour outside the scene");
+        row.assert_within(n);
         let voli = _mm256_set1_pd(volume[i]);
         let qi = load_columns(q_mat[i].as_ptr());
         let hr = stab.hourglass_row(ri);
