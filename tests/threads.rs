@@ -108,13 +108,15 @@ fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
     avx2_against_baseline(&sets);
 }
 
-/// With the hourglass term alone (the shipped numerics) and no kernel fallback (no `q = P c` term): the
-/// force loop's one-pair-at-a-time AVX2 rows against the baseline's four lanes.
+/// With the hourglass term alone (the shipped numerics), equal volumes (the shipped layouts') and no kernel
+/// fallback (no `q = P c` term): the force loop's one-pair-at-a-time AVX2 rows against the baseline's four
+/// lanes.
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops_with_the_hourglass_alone() {
     let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""];
     let scene = common::scripted_failure_with(2, &sets).0;
     assert!(scene.numerics.hourglass > 0.0 && !scene.numerics.viscosity_on(), "the check needs the hourglass term alone");
+    assert!(scene.volume.iter().all(|&v| v == scene.volume[0]), "unequal volumes: the force loop takes its lanes, not the rows this checks");
     let st = avx2_against_baseline(&sets);
     assert!(st.kernel.iter().all(|k| k.c == nalgebra::Vector3::zeros()), "a kernel fallback: the force loop takes its lanes, not the rows this checks");
 }

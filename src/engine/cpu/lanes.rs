@@ -13,10 +13,11 @@
 //! With the hourglass term alone (the shipped numerics) on a CPU with AVX2, the force loop forms it one
 //! pair at a time instead ([`avx`]: a pair's 3-vectors in one AVX2 register each), where the lanes spend
 //! most of their instructions moving each neighbour's 15 numbers (`x0`, `u`, `H`) into four lanes and
-//! checking their indices: the loop is ~120 instructions a pair for the internal and hourglass forces
-//! together, where the lanes took ~140 for the hourglass force and the scalar loop ~60 for the internal one
-//! (`perf annotate` of the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order. The
-//! XSPH loop with equal masses takes its rows the same way (`passes.rs`, ~40 instructions a pair).
+//! checking their indices: the loop is ~110 instructions a pair for the internal and hourglass forces
+//! together (`objdump`; ~127 a pair over the whole pass, rows' setup included, by callgrind), where the
+//! lanes took ~140 for the hourglass force and the scalar loop ~60 for the internal one (`perf annotate` of
+//! the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order. The XSPH loop with equal
+//! masses takes its rows the same way (`passes.rs`, ~33 instructions a pair by `objdump`).
 
 use std::ops::{Add, Div, Mul, Neg, Range, Sub};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -250,6 +251,15 @@ pub(super) mod avx {
     #[target_feature(enable = "avx2,fma")]
     pub(in super::super) fn mat_vec(m: &[__m256d; 3], v: __m256d) -> __m256d {
         let (v0, v1, v2) = (_mm256_permute4x64_pd::<0b00_00_00_00>(v), _mm256_permute4x64_pd::<0b01_01_01_01>(v), _mm256_permute4x64_pd::<0b10_10_10_10>(v));
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m[0], v0), _mm256_mul_pd(m[1], v1)), _mm256_mul_pd(m[2], v2))
+    }
+
+    /// [`mat_vec`] of the 3-vector at `v` (three `f64`), its elements broadcast from memory: the same
+    /// operations, without loading the vector and spreading it across lanes.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(in super::super) unsafe fn mat_vec_at(m: &[__m256d; 3], v: *const f64) -> __m256d {
+        let (v0, v1, v2) = (_mm256_broadcast_sd(&*v), _mm256_broadcast_sd(&*v.add(1)), _mm256_broadcast_sd(&*v.add(2)));
         _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m[0], v0), _mm256_mul_pd(m[1], v1)), _mm256_mul_pd(m[2], v2))
     }
 }

@@ -40,6 +40,9 @@ pub struct CpuEngine {
     youngs: Vec<f64>,
     /// Every particle has the same mass (the shipped layouts'): XSPH forms one weight a pair for both ends.
     uniform_mass: bool,
+    /// Every particle has the same reference volume (the shipped layouts'): the force loop's AVX2 rows scale
+    /// a pair's term once for both ends (`passes.rs`, `ForceLoop::row_avx2`).
+    uniform_volume: bool,
     spline: Spline,
     /// Each reference pair once, with the parallel schedule of the neighbour loops.
     half: HalfPairs,
@@ -142,6 +145,7 @@ impl CpuEngine {
             half,
             youngs,
             uniform_mass: scene.mass.iter().all(|&m| m == scene.mass[0]),
+            uniform_volume: scene.volume.iter().all(|&v| v == scene.volume[0]),
             spline,
             step: 0,
             time: 0.0,

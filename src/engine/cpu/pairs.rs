@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use super::schedule::{HalfPairs, TO_I, TO_J};
+use super::schedule::{HalfPairs, Scatter, TO_I, TO_J};
 use super::v3;
 use crate::physics::kernel::Spline;
 use crate::scene::Scene;
@@ -168,12 +168,13 @@ pub(super) struct RowSlices<'s> {
 }
 
 impl RowSlices<'_> {
-    /// Asserts what the AVX2 rows' unchecked reads (`passes.rs`) rely on: one entry a pair in each slice,
-    /// and every neighbour an index below `n`, the number of particles.
-    pub(super) fn assert_within(&self, n: usize) {
+    /// Asserts what the AVX2 rows' unchecked reads and writes (`passes.rs`) rely on: one entry a pair in each
+    /// slice, and every neighbour inside the interval the block `acc` writes, which lies below `n`, the
+    /// number of particles ([`Scatter::assert_holds`]).
+    pub(super) fn assert_within<A>(&self, acc: &Scatter<A>, n: usize) {
         let len = self.j.len();
         assert!(self.a.len() == len && self.w.len() == len && self.g.len() == len, "a row's slices: one entry a pair");
-        assert!(self.j.iter().all(|&j| (j as usize) < n), "a row's neighbour outside the scene's {n} particles");
+        acc.assert_holds(self.j, n);
     }
 }
 

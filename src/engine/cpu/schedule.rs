@@ -230,6 +230,25 @@ impl<A> Scatter<'_, A> {
         // particle count); `&mut self` keeps one borrow at a time.
         unsafe { &mut *self.ptr.add(p) }
     }
+
+    /// Asserts that the block's interval ends at most at `n` and holds every index of `js`: the check
+    /// [`Scatter::at`] makes, for a whole row at once, so that the row's indices may be taken by
+    /// [`Scatter::at_unchecked`] (and read from arrays of `n` entries). One compare an index, not
+    /// short-circuited, so that it vectorises.
+    pub(super) fn assert_holds(&self, js: &[u32], n: usize) {
+        let (lo, span) = (self.lo, self.hi.saturating_sub(self.lo));
+        assert!(self.hi <= n, "the block's interval {lo}..{} beyond the {n} particles", self.hi);
+        assert!(js.iter().fold(true, |ok, &j| ok & ((j as usize).wrapping_sub(lo) < span)), "a row's neighbour outside the block's interval {lo}..{}", self.hi);
+    }
+
+    /// [`Scatter::at`] without its check, for the indices of a row that [`Scatter::assert_holds`] passed.
+    ///
+    /// Safety: `p` is one of those indices (and, as for `at`, in the block's write set).
+    #[inline(always)]
+    pub(super) unsafe fn at_unchecked(&mut self, p: usize) -> &mut A {
+        // SAFETY: `p` is inside the block's interval (`assert_holds`), which ends within `acc`; see `at`.
+        unsafe { &mut *self.ptr.add(p) }
+    }
 }
 
 #[cfg(test)]

@@ -152,7 +152,8 @@ impl Stabilisation<'_> {
         // `du * 2` is `du + du` exactly.
         let dev = _mm256_sub_pd(mat_vec(&hsum, xij0), _mm256_add_pd(du, du));
         let dot = sum3(_mm256_mul_pd(dev, xij));
-        let (r0, r1) = (0.0 + sum3(_mm256_mul_pd(xij0, xij0)), 0.0 + sum3(_mm256_mul_pd(xij, xij)));
+        // nalgebra's `norm_squared` is `0 + dot`: left out, exactly, since a sum of squares is never -0.
+        let (r0, r1) = (sum3(_mm256_mul_pd(xij0, xij0)), sum3(_mm256_mul_pd(xij, xij)));
         let e = if r.same_youngs { r.youngs } else { 0.5 * (r.youngs + self.youngs[sc.material[j] as usize]) };
         let k = r.half_alpha * w * e * dot / (r0 * r1);
         // `0 + (-x_ij) k`, which is `0 - x_ij k` exactly (a zero lane gives +0 either way).
