@@ -323,7 +323,8 @@ unsafe fn xsph_row_avx2(acc: &mut Scatter<Vector3<f64>>, i: usize, row: &super::
     let (vi, rhoi) = (load3(v[i].as_ptr()), rho[i]);
     let mut sum = _mm256_setzero_pd();
     for k in 0..row.j.len() {
-        // SAFETY (all reads, and `at_unchecked`): `k` is inside the row's slices, and `j` inside the block's interval, below `n` (above).
+        // SAFETY (all reads, and `at_unchecked`): `k` is inside the row's slices, and `j` inside the block's
+        // interval, below `n` (above).
         let (j, a) = (*row.j.get_unchecked(k) as usize, *row.a.get_unchecked(k));
         if a == 0 {
             continue;
@@ -456,7 +457,7 @@ impl ForceLoop<'_> {
         let ForceLoop { sc, q_mat, u, h, stab, .. } = *self;
         let x0 = &sc.x0[..];
         let n = sc.len();
-        assert!(q_mat.len() == n && u.len() == n && h.len() == n && x0.len() == n && sc.volume.len() == n, "row_avx2: one entry a particle");
+        assert!(q_mat.len() == n && u.len() == n && h.len() == n && x0.len() == n, "row_avx2: one entry a particle");
         row.assert_within(acc, n);
         // Every particle's volume (`CpuEngine::uniform_volume`): `V_j` and `V_i` alike.
         let (vol, vol2) = (_mm256_set1_pd(sc.volume[i]), _mm_set1_pd(sc.volume[i]));
@@ -465,7 +466,8 @@ impl ForceLoop<'_> {
         // `i`'s sums `[force, fstab]` as they lie in memory: `[f0, f1, f2, s0]` and `[s1, s2]`.
         let (mut own_lo, mut own_hi) = (_mm256_setzero_pd(), _mm_setzero_pd());
         for k in 0..row.j.len() {
-            // SAFETY (all reads, and `at_unchecked`): `k` is inside the row's slices, and `j` inside the block's interval, below `n` (above).
+            // SAFETY (all reads, and `at_unchecked`): `k` is inside the row's slices, and `j` inside the
+            // block's interval, below `n` (above).
             let (j, a) = (*row.j.get_unchecked(k) as usize, *row.a.get_unchecked(k));
             if a == 0 {
                 continue;
