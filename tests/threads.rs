@@ -73,13 +73,13 @@ fn small_ring_is_bit_identical_on_one_and_two_threads() {
 /// operations (the deformation sums' fused multiply-adds are one FMA instruction in the first and libm's
 /// exactly rounded `fma` in the second), so the state after 30 steps of the stabilised scripted-failure
 /// bar is the same to the last bit. (Other tests of this binary running meanwhile take the baseline while
-/// it is forced: the same results, by what this checks.) Returns the AVX2 run's state.
-fn avx2_against_baseline(sets: &[&str]) -> State {
-    let (scene, st, _) = common::scripted_failure_with(2, sets);
+/// it is forced: the same results, by what this checks.) `scene` and `st` are `scripted_failure_with`'s;
+/// returns the AVX2 run's state.
+fn avx2_against_baseline(scene: &std::sync::Arc<ringsph::scene::Scene>, st: &State) -> State {
     let run = |baseline: bool| -> State {
         ringsph::engine::cpu::use_baseline_simd(baseline);
         let mut e = CpuEngine::new(scene.clone());
-        e.load(&st);
+        e.load(st);
         e.run_pass(Pass::Fracture);
         e.set_dt(scene.stable_dt(25.0, 1.0));
         e.advance(30).unwrap();
@@ -103,9 +103,9 @@ fn avx2_against_baseline(sets: &[&str]) -> State {
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
     let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "numerics.viscosity_alpha=1", "numerics.viscosity_beta=2", "bar.length=\"6 mm\""];
-    let scene = common::scripted_failure_with(2, &sets).0;
+    let (scene, st, _) = common::scripted_failure_with(2, &sets);
     assert!(scene.numerics.hourglass > 0.0 && scene.numerics.viscosity_on(), "the check needs both terms on");
-    avx2_against_baseline(&sets);
+    avx2_against_baseline(&scene, &st);
 }
 
 /// With the hourglass term alone (the shipped numerics), equal volumes (the shipped layouts') and no kernel
@@ -114,9 +114,9 @@ fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops() {
 #[test]
 fn engine_state_is_bit_identical_on_the_avx2_and_baseline_loops_with_the_hourglass_alone() {
     let sets = ["numerics.preset=stabilised", "numerics.xsph_eps=0.5", "bar.length=\"6 mm\""];
-    let scene = common::scripted_failure_with(2, &sets).0;
+    let (scene, st, _) = common::scripted_failure_with(2, &sets);
     assert!(scene.numerics.hourglass > 0.0 && !scene.numerics.viscosity_on(), "the check needs the hourglass term alone");
     assert!(scene.volume.iter().all(|&v| v == scene.volume[0]), "unequal volumes: the force loop takes its lanes, not the rows this checks");
-    let st = avx2_against_baseline(&sets);
-    assert!(st.kernel.iter().all(|k| k.c == nalgebra::Vector3::zeros()), "a kernel fallback: the force loop takes its lanes, not the rows this checks");
+    let end = avx2_against_baseline(&scene, &st);
+    assert!(end.kernel.iter().all(|k| k.c == nalgebra::Vector3::zeros()), "a kernel fallback: the force loop takes its lanes, not the rows this checks");
 }

@@ -250,8 +250,7 @@ pub(super) mod avx {
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     pub(in super::super) fn mat_vec(m: &[__m256d; 3], v: __m256d) -> __m256d {
-        let (v0, v1, v2) = (_mm256_permute4x64_pd::<0b00_00_00_00>(v), _mm256_permute4x64_pd::<0b01_01_01_01>(v), _mm256_permute4x64_pd::<0b10_10_10_10>(v));
-        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m[0], v0), _mm256_mul_pd(m[1], v1)), _mm256_mul_pd(m[2], v2))
+        columns_times(m, [_mm256_permute4x64_pd::<0b00_00_00_00>(v), _mm256_permute4x64_pd::<0b01_01_01_01>(v), _mm256_permute4x64_pd::<0b10_10_10_10>(v)])
     }
 
     /// [`mat_vec`] of the 3-vector at `v` (three `f64`), its elements broadcast from memory: the same
@@ -259,7 +258,14 @@ pub(super) mod avx {
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     pub(in super::super) unsafe fn mat_vec_at(m: &[__m256d; 3], v: *const f64) -> __m256d {
-        let (v0, v1, v2) = (_mm256_broadcast_sd(&*v), _mm256_broadcast_sd(&*v.add(1)), _mm256_broadcast_sd(&*v.add(2)));
+        columns_times(m, [_mm256_broadcast_sd(&*v), _mm256_broadcast_sd(&*v.add(1)), _mm256_broadcast_sd(&*v.add(2))])
+    }
+
+    /// `(m0 v0 + m1 v1) + m2 v2` over the columns `m` and the vector's elements `v`, each in every lane:
+    /// the one order of [`mat_vec`] and [`mat_vec_at`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn columns_times(m: &[__m256d; 3], [v0, v1, v2]: [__m256d; 3]) -> __m256d {
         _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(m[0], v0), _mm256_mul_pd(m[1], v1)), _mm256_mul_pd(m[2], v2))
     }
 }

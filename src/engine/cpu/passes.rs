@@ -378,8 +378,6 @@ impl BlockLoop for ForceLoop<'_> {
         // `row_avx2` takes the row instead, one pair at a time in one loop (the pass ~22% faster again on 7kv).
         let mut stab_row: Vec<Vector3<f64>> = Vec::new();
         for i in block {
-            let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
-            let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
             let row = topo.row_slices(i, &mut rows);
             #[cfg(target_arch = "x86_64")]
             if rows_avx2 {
@@ -388,6 +386,8 @@ impl BlockLoop for ForceLoop<'_> {
                 unsafe { self.row_avx2(acc, i, &row, &ri) };
                 continue;
             }
+            let (mut force, mut fstab) = (Vector3::zeros(), Vector3::zeros());
+            let (qmi, qvi, voli) = (q_mat[i], q_vec[i], sc.volume[i]);
             let len = row.j.len();
             stab_row.clear();
             if stab.on {
