@@ -17,7 +17,7 @@
 //! together (`objdump`; ~127 a pair over the whole pass, rows' setup included, by callgrind), where the
 //! lanes took ~140 for the hourglass force and the scalar loop ~60 for the internal one (`perf annotate` of
 //! the 7kv ring, 2026-12-21). Its operations are the lanes', in the same order. The XSPH loop with equal
-//! masses takes its rows the same way (`passes.rs`, ~33 instructions a pair by `objdump`).
+//! masses takes its rows the same way (`passes/rows.rs`, ~33 instructions a pair by `objdump`).
 
 use std::ops::{Add, Div, Mul, Neg, Range, Sub};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -41,7 +41,7 @@ pub struct CpuEngine {
     /// Every particle has the same mass (the shipped layouts'): XSPH forms one weight a pair for both ends.
     uniform_mass: bool,
     /// Every particle has the same reference volume (the shipped layouts'): the force loop's AVX2 rows scale
-    /// a pair's term once for both ends (`passes.rs`, `ForceLoop::row_avx2`).
+    /// a pair's term once for both ends (`passes/rows.rs`, `ForceLoop::row_avx2`).
     uniform_volume: bool,
     spline: Spline,
     /// Each reference pair once, with the parallel schedule of the neighbour loops.

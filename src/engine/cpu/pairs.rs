@@ -168,7 +168,7 @@ pub(super) struct RowSlices<'s> {
 }
 
 impl RowSlices<'_> {
-    /// Asserts what the AVX2 rows' unchecked reads and writes (`passes.rs`) rely on: one entry a pair in each
+    /// Asserts what the AVX2 rows' unchecked reads and writes (`passes/rows.rs`) rely on: one entry a pair in each
     /// slice, and every neighbour inside the interval the block `acc` writes, which lies below `n`, the
     /// number of particles ([`Scatter::assert_holds`]).
     pub(super) fn assert_within<A>(&self, acc: &Scatter<A>, n: usize) {
