@@ -4,6 +4,7 @@
 //! Each does the IEEE operations of its loop in `passes.rs`, in the same order, so the same bits (the
 //! AVX2-against-baseline tests of `tests/threads.rs`); each checks its row's neighbours against the
 //! block's interval once (`RowSlices::assert_within`) and then reads and scatters unchecked.
+//! x86-64 only: `passes.rs` compiles the module there alone.
 
 use nalgebra::Vector3;
 
@@ -21,7 +22,6 @@ use super::ForceLoop;
 /// particle's mass.
 ///
 /// Safety: the CPU has AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn xsph_row_avx2(acc: &mut Scatter<Vector3<f64>>, i: usize, row: &RowSlices, v: &[Vector3<f64>], rho: &[f64], mi: f64) {
     use lanes::avx::{load3, store3};
@@ -68,7 +68,6 @@ impl ForceLoop<'_> {
     /// where it took ~138 (callgrind, 7kv at 10 us, 2026-12-21), though the pass's time moved by ~1% only.
     ///
     /// Safety: the CPU has AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn row_avx2(&self, acc: &mut Scatter<[Vector3<f64>; 2]>, i: usize, row: &RowSlices, ri: &Row) {
         use lanes::avx::{add_columns, load_columns, mat_vec_at};
